@@ -1,0 +1,376 @@
+# ctlib/simloop.py - the compiled simulation loop (Section 4.3: the role of TRESP)
+"""The fixed-step Runge-Kutta loop behind :func:`ctlib.simulate`.
+
+This file is a *template*: :mod:`ctlib.codegen` appends everything below the
+marker line to each generated arm module, where the names ``mass_matrix``,
+``bias``, ``gravity`` and ``N_JOINTS`` are that arm's compiled dynamics.
+Keeping the loop in the same module as the dynamics lets numba compile the
+whole simulation into one piece of machine code and cache it on disk.
+
+Read it as the book's TRESP with its subroutines (Figures 4.3.3 and 4.4.2):
+
+* ``rk4_step`` is the Runge-Kutta integrator with period ``dt`` (T_R);
+* ``model_terms`` + ``control_law`` are subroutine CTL / DIG: the inner loop
+  ``M_hat (qdd_d + Kv e' + Kp e + Ki eps) + N_hat`` (4.4.9, 4.4.36, 4.4.43),
+  PD-plus-gravity (4.4.49) or independent joint PD/PID (Table 4.4.1);
+* ``arm_rhs`` is subroutine ARM: it solves ``M(q) qdd = tau - N - tau_d``
+  (4.3.5) by a Cholesky factorisation of M, never an explicit inverse;
+* ``run`` is the driver: continuous control (the controller evaluated at
+  every Runge-Kutta stage) or digital control (the controller evaluated every
+  ``Ts = m dt`` from sampled measurements, the torque held by a zero-order
+  hold in between, Figure 4.3.3).
+"""
+import math  # noqa: F401  (used by the generated code below)
+
+import numpy as np  # noqa: F401
+from numba import njit  # noqa: F401
+
+# Placeholders so this file can be read and imported on its own; the
+# generated module defines the real ones above the template.
+mass_matrix = coriolis_matrix = bias = mass_bias = gravity = friction = None
+potential_energy = fk = jacobian = jdot_qdot = None
+N_JOINTS = 0
+
+# --- template starts here ---
+# ==========================================================================
+# Simulation loop (copied from ctlib/simloop.py by ctlib.codegen)
+# ==========================================================================
+CT = 0            # computed torque: M_hat (qdd_d + v) + N_hat        (4.4.14, 4.4.36, 4.4.43)
+PD_GRAVITY = 1    # PD(+I) plus gravity: v + G_hat                      (4.4.49)
+INDEPENDENT = 2   # independent joint PD/PID: v                         (Table 4.4.1)
+
+OK, NOT_FINITE, OUT_OF_BOUND, SINGULAR = 0, 1, 2, 3
+
+
+@njit(cache=True, inline='always')
+def cholesky_solve(A, b, L, x):
+    """Solve A x = b for a symmetric positive definite A; False if A is not."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    for i in range(n):                      # L y = b
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):          # L^T x = y
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    return True
+
+
+@njit(cache=True, inline='always')
+def model_terms(kind, q, qd, p_model, M_hat, N_hat):
+    """The inner loop's model: M_hat, N_hat (CT) or G_hat in N_hat (PD-gravity)."""
+    if kind == CT:
+        mass_bias(q, qd, p_model, M_hat, N_hat)
+    elif kind == PD_GRAVITY:
+        gravity(q, p_model, N_hat)
+
+
+@njit(cache=True, inline='always')
+def control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, tau, sat):
+    """Outer PD/PID loop v = Kv e' + Kp e + Ki eps, the inner loop, saturation.
+
+    ``ref[j, 2]`` is the desired acceleration; ``sat[i]`` tells whether
+    joint i's torque was limited to ``tau_max[i]``.
+    """
+    n = e.shape[0]
+    for i in range(n):
+        if kind == CT:
+            acc = N_hat[i]
+            for k in range(n):
+                acc += M_hat[i, k] * (ref[j, 2, k] + kv[k] * ed[k] + kp[k] * e[k] + ki[k] * eps[k])
+        else:
+            acc = kv[i] * ed[i] + kp[i] * e[i] + ki[i] * eps[i]
+            if kind == PD_GRAVITY:
+                acc += N_hat[i]
+        sat[i] = abs(acc) > tau_max[i]
+        tau[i] = math.copysign(tau_max[i], acc) if sat[i] else acc
+
+
+@njit(cache=True, inline='always')
+def arm_rhs(q, qd, tau, tau_d, j, p_plant, row, M, N, L, qdd):
+    """Subroutine ARM: solve M(q) qdd = tau - N(q, qd) - tau_d (4.3.5).
+
+    Plant parameters are ``p_plant[row]``, the disturbance ``tau_d[j]``.
+    """
+    mass_bias(q, qd, p_plant[row], M, N)
+    for i in range(q.shape[0]):
+        N[i] = tau[i] - N[i] - tau_d[j, i]
+    return cholesky_solve(M, N, L, qdd)
+
+
+# ---- batch versions: loop over a leading batch axis (parameter sweeps) ----
+@njit(cache=True)
+def mass_matrix_batch(Q, P, OUT):
+    for b in range(Q.shape[0]):
+        mass_matrix(Q[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def coriolis_matrix_batch(Q, QD, P, OUT):
+    for b in range(Q.shape[0]):
+        coriolis_matrix(Q[b], QD[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def gravity_batch(Q, P, OUT):
+    for b in range(Q.shape[0]):
+        gravity(Q[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def friction_batch(QD, P, OUT):
+    for b in range(QD.shape[0]):
+        friction(QD[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def bias_batch(Q, QD, P, OUT):
+    for b in range(Q.shape[0]):
+        bias(Q[b], QD[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def potential_energy_batch(Q, P, OUT):
+    for b in range(Q.shape[0]):
+        potential_energy(Q[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def fk_batch(Q, P, OUT):
+    for b in range(Q.shape[0]):
+        fk(Q[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def jacobian_batch(Q, P, OUT):
+    for b in range(Q.shape[0]):
+        jacobian(Q[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def jdot_qdot_batch(Q, QD, P, OUT):
+    for b in range(Q.shape[0]):
+        jdot_qdot(Q[b], QD[b], P[b], OUT[b])
+
+
+@njit(cache=True)
+def forward_dynamics_batch(Q, QD, TAU, TAUD, P, OUT):
+    """qdd from M(q) qdd = tau - N - tau_d for each batch row; NaN if M is singular."""
+    n = Q.shape[1]
+    M = np.empty((n, n))
+    L = np.zeros((n, n))
+    N = np.empty(n)
+    for b in range(Q.shape[0]):
+        if not arm_rhs(Q[b], QD[b], TAU[b], TAUD, b, P, b, M, N, L, OUT[b]):
+            OUT[b, :] = np.nan
+
+
+@njit(cache=True)
+def inverse_dynamics_batch(Q, QD, QDD, P, OUT):
+    """tau = M(q) qdd + N(q, qd) for each batch row (4.4.2 with tau_d = 0)."""
+    n = Q.shape[1]
+    M = np.empty((n, n))
+    for b in range(Q.shape[0]):
+        mass_matrix(Q[b], P[b], M)
+        bias(Q[b], QD[b], P[b], OUT[b])
+        for i in range(n):
+            for j in range(n):
+                OUT[b, i] += M[i, j] * QDD[b, j]
+
+
+@njit(cache=True, inline='always')
+def _row(switch_steps, step):
+    r = 0
+    for j in range(switch_steps.shape[0]):
+        if step >= switch_steps[j]:
+            r = j
+    return r
+
+
+@njit(cache=True, inline='always')
+def closed_loop_rhs(continuous, same_model, kind, y, t_ref, t_plant, ref, tau_d, plant_params,
+                    row, p_model, gains, anti_windup, tau, sat, mats, vecs, k, s):
+    """State derivative k[s] of the closed loop at the state y = (q, qd, eps).
+
+    Continuous control computes the torque from y and the reference row
+    ``t_ref``; digital control keeps the held ``tau``.  When the model is
+    the plant itself (``same_model``, exact computed torque) the plant's
+    M and N are the controller's, computed once.  Returns False when M(q)
+    is not positive definite.  ``gains`` = (kp, kv, ki, tau_max); ``mats``
+    and ``vecs`` are work arrays.
+    """
+    kp, kv, ki, tau_max = gains
+    work_M, work_L, M_hat = mats
+    q, qd, eps, e, ed, qdd, work_n, N_hat = vecs
+    n = q.shape[0]
+    for a in range(n):
+        q[a] = y[a]
+        qd[a] = y[n + a]
+        eps[a] = y[2 * n + a]
+        k[s, 2 * n + a] = 0.0
+    if continuous:
+        for a in range(n):
+            e[a] = ref[t_ref, 0, a] - q[a]
+            ed[a] = ref[t_ref, 1, a] - qd[a]
+        model_terms(kind, q, qd, p_model, M_hat, N_hat)
+        control_law(kind, M_hat, N_hat, e, ed, eps, ref, t_ref, kp, kv, ki, tau_max, tau, sat)
+        for a in range(n):
+            if not (anti_windup and sat[a]):
+                k[s, 2 * n + a] = e[a]
+    if continuous and same_model:            # exact model: reuse M_hat, N_hat
+        for a in range(n):
+            work_n[a] = tau[a] - N_hat[a] - tau_d[t_plant, a]
+            for b in range(n):
+                work_M[a, b] = M_hat[a, b]
+        ok = cholesky_solve(work_M, work_n, work_L, qdd)
+    else:
+        ok = arm_rhs(q, qd, tau, tau_d, t_plant, plant_params, row, work_M, work_n, work_L, qdd)
+    for a in range(n):
+        k[s, a] = qd[a]
+        k[s, n + a] = qdd[a]
+    return ok
+
+
+@njit(cache=True, inline='always')
+def digital_sample(kind, y, j, ref, p_model, gains, anti_windup, Ts, vel_mode, nu, gain,
+                   first, quant, update_model, filters, mats, vecs, tau, sat):
+    """One run of the digital controller at a sample instant (Figure 4.3.3).
+
+    Measures q (quantised to ``quant`` rad if > 0) and qd (or estimates it
+    with the filtered derivative (4.5.7)), computes and saturates tau_k, and
+    advances the discrete integrator eps_k = eps_{k-1} + Ts e_k in y.
+    ``filters`` = (v, ev, q_prev, e_prev), the estimators' memory.
+    """
+    kp, kv, ki, tau_max = gains
+    v, ev, q_prev, e_prev = filters
+    M_hat = mats[2]
+    q, qd, eps, e, ed, qdd, work_n, N_hat = vecs
+    n = q.shape[0]
+    for a in range(n):
+        q[a] = y[a]
+        if quant > 0.0:                      # encoder resolution
+            q[a] = quant * math.floor(y[a] / quant + 0.5)
+        qd[a] = y[n + a]
+        e[a] = ref[j, 0, a] - q[a]
+        ed[a] = ref[j, 1, a] - qd[a]         # measured velocities
+    if vel_mode > 0:                         # filtered derivatives (4.5.7)
+        for a in range(n):
+            v[a] = nu * v[a] + gain * (q[a] - q_prev[a]) / Ts
+            ev[a] = nu * ev[a] + gain * (e[a] - e_prev[a]) / Ts
+            if first:
+                v[a] = 0.0
+                ev[a] = 0.0
+            q_prev[a] = q[a]
+            e_prev[a] = e[a]
+            qd[a] = v[a]
+            ed[a] = ev[a] if vel_mode == 1 else ref[j, 1, a] - v[a]
+    if update_model:
+        model_terms(kind, q, qd, p_model, M_hat, N_hat)
+    for a in range(n):
+        eps[a] = y[2 * n + a]
+    control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, tau, sat)
+    for a in range(n):
+        if not (anti_windup and sat[a]):
+            y[2 * n + a] += Ts * e[a]
+
+
+@njit(cache=True)
+def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
+        kind, kp, kv, ki, p_model, tau_max, anti_windup,
+        vel_mode, nu, unit_gain, init_filters, quant, inner_every, bound,
+        X, TAU):
+    """Integrate the closed loop; fill X (q, qd, eps per row) and TAU.
+
+    ``m == 0``: continuous control, controller at every RK4 stage, state
+    (q, qd, eps).  ``m >= 1``: digital control every m steps (Ts = m dt)
+    with a zero-order hold.  ``ref[j]`` holds (q_d, qd_d, qdd_d) at time
+    j dt / 2 (half-step grid); ``hold_ref`` uses the value at the start of
+    each step for all four stages (the book's SYSINP).  Returns
+    (status, last row written).
+    """
+    n = N_JOINTS
+    work_M = np.empty((n, n))
+    work_L = np.zeros((n, n))
+    work_n = np.empty(n)
+    M_hat = np.zeros((n, n))
+    N_hat = np.zeros(n)
+    q = np.empty(n)
+    qd = np.empty(n)
+    eps = np.empty(n)
+    qdd = np.empty(n)
+    e = np.empty(n)
+    ed = np.empty(n)
+    tau = np.zeros(n)
+    sat = np.zeros(n, dtype=np.bool_)
+    v = np.zeros(n)              # digital: velocity estimate
+    ev = np.zeros(n)             # digital: velocity-error estimate
+    q_prev = np.zeros(n)
+    e_prev = np.zeros(n)
+    gains = (kp, kv, ki, tau_max)
+    mats = (work_M, work_L, M_hat)
+    vecs = (q, qd, eps, e, ed, qdd, work_n, N_hat)
+    filters = (v, ev, q_prev, e_prev)
+    y = x0.copy()
+    ys = np.empty(3 * n)
+    k = np.zeros((4, 3 * n))
+    continuous = m == 0
+    Ts = m * dt
+    gain = (1.0 - nu) if unit_gain else 1.0
+    sample = 0
+    for i in range(n_steps + 1):
+        row = _row(plant_switch, i)
+        same_model = kind == CT
+        for a in range(p_model.shape[0]):
+            same_model = same_model and p_model[a] == plant_params[row, a]
+        if not continuous and i % m == 0:
+            first = sample == 0 and init_filters
+            update = sample % inner_every == 0
+            digital_sample(kind, y, 2 * i, ref, p_model, gains, anti_windup, Ts, vel_mode, nu,
+                           gain, first, quant, update, filters, mats, vecs, tau, sat)
+            sample += 1
+        # ---------------- one Runge-Kutta step of length dt ----------------
+        # (at i == n_steps only the first stage runs, to record the torque)
+        for s in range(4):
+            h = 0.0 if s == 0 else (0.5 * dt if s < 3 else dt)
+            j = 2 * i + (0 if s == 0 else (1 if s < 3 else 2))
+            for a in range(3 * n):
+                ys[a] = y[a] + (h * k[s - 1, a] if s > 0 else 0.0)
+            jr = 2 * i if hold_ref else j
+            if not closed_loop_rhs(continuous, same_model, kind, ys, jr, j, ref, tau_d,
+                                   plant_params, row, p_model, gains, anti_windup, tau, sat,
+                                   mats, vecs, k, s):
+                return SINGULAR, i
+            if s == 0:
+                for a in range(n):
+                    TAU[i, a] = tau[a]
+                for a in range(3 * n):
+                    X[i, a] = y[a]
+                if i == n_steps:
+                    return OK, n_steps
+        bad = False
+        for a in range(3 * n):
+            y[a] += dt / 6.0 * (k[0, a] + 2.0 * k[1, a] + 2.0 * k[2, a] + k[3, a])
+            if not math.isfinite(y[a]):
+                return NOT_FINITE, i
+            if abs(y[a]) > bound:
+                bad = True
+        if bad:
+            for a in range(3 * n):
+                X[i + 1, a] = y[a]
+            return OUT_OF_BOUND, i + 1
+    return OK, n_steps

@@ -1,0 +1,29 @@
+# The conda (and Binder) environment of the course:
+#   conda env create -f environment.yml && conda activate ctlib
+# The same packages as pyproject.toml (runtime, and the test and lab extras), by their
+# conda-forge names; tests/test_repository.py fails when the two disagree.
+name: ctlib
+channels:
+  - conda-forge
+dependencies:
+  - python>=3.10
+  # runtime
+  - numpy>=1.24
+  - scipy>=1.10
+  - sympy>=1.12
+  - matplotlib-base>=3.7  # matplotlib on PyPI; -base skips the Qt GUI
+  - ipywidgets>=8.0
+  - control>=0.10  # python-control
+  - numba>=0.59
+  # test extra
+  - pytest>=7.4
+  - nbval>=0.11
+  - ipykernel>=6.25
+  - nbformat>=5.9
+  - pyyaml>=6.0
+  - tomli>=1.1  # only needed on Python 3.10
+  # lab extra
+  - jupyterlab>=4.0
+  - pip
+  - pip:
+      - -e .  # ctlib itself, editable (its dependencies are all above)
