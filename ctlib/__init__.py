@@ -17,8 +17,8 @@ __version__ = "0.1.0"
 #: True when the course runs as a test; use it only to shorten long runs.
 RUNNING_AS_TEST = os.environ.get("CTLIB_TEST", "") not in ("", "0")
 
-from . import arms, controllers, kinematics, paths  # noqa: E402
+from . import arms, controllers, dashboards, digital, exercises, kinematics, paths, plots  # noqa: E402
 from .simulate import SimulationResult, simulate  # noqa: E402
 
-__all__ = ["arms", "controllers", "kinematics", "paths", "simulate", "SimulationResult",
-           "RUNNING_AS_TEST"]
+__all__ = ["arms", "controllers", "dashboards", "digital", "exercises", "kinematics", "paths",
+           "plots", "simulate", "SimulationResult", "RUNNING_AS_TEST"]

@@ -1,0 +1,81 @@
+# ctlib/plots.py - the standard figures of the course
+"""Figures shared by the notebooks: responses, torques and the planar arm.
+
+Figures are made with :func:`new_figure`, a pyplot-free
+:class:`matplotlib.figure.Figure`, so dashboards can redraw them in place.
+Every axis carries its unit; joints are named as in the book
+(e_1, e_2, ... or theta_1, theta_2).
+"""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["new_figure", "plot_response", "update_lines", "draw_planar_arm", "planar_arm_points"]
+
+
+def new_figure(rows=1, cols=1, width=8.0, height_per_row=2.6, sharex=True):
+    """A Figure with a grid of axes (returned as ``fig, axes`` with axes flat)."""
+    fig = Figure(figsize=(width, height_per_row * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False).ravel()
+    return fig, axes
+
+
+def plot_response(res, fig=None, what=("e", "tau"), title=None, joint_names=None):
+    """Plot a :class:`ctlib.SimulationResult`: tracking errors and torques.
+
+    ``what`` lists rows among ``"q"`` (rad), ``"e"`` (rad), ``"ed"`` (rad/s)
+    and ``"tau"`` (N m).  Returns ``(fig, axes)``; call :func:`update_lines`
+    to redraw with a new result.
+    """
+    labels = {"q": ("joint angle", "rad", "\\theta"), "e": ("tracking error", "rad", "e"),
+              "ed": ("velocity error", "rad/s", "\\dot e"), "tau": ("torque", "N m", "\\tau")}
+    if fig is None:
+        fig, axes = new_figure(len(what), 1)
+    else:
+        axes = np.array(fig.axes)
+    n = res.q.shape[1]
+    names = joint_names or [str(i + 1) for i in range(n)]
+    for ax, key in zip(axes, what):
+        name, unit, sym = labels[key]
+        data = getattr(res, key)
+        for i in range(n):
+            ax.plot(res.t, data[:, i], label=f"${sym}_{{{names[i]}}}$", lw=1.2)
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time t (s)")
+    if title:
+        axes[0].set_title(title)
+    return fig, axes
+
+
+def update_lines(axes, res, what=("e", "tau"), rescale=True):
+    """Put a new result into the lines drawn by :func:`plot_response`."""
+    for ax, key in zip(axes, what):
+        data = getattr(res, key)
+        for i, line in enumerate(ax.get_lines()[: data.shape[1]]):
+            line.set_data(res.t, data[:, i])
+        if rescale:
+            ax.relim()
+            ax.autoscale_view()
+
+
+def planar_arm_points(q, lengths):
+    """Joint positions of a planar revolute arm: array (n + 1, 2) from the base."""
+    theta = np.cumsum(np.asarray(q, dtype=float))
+    steps = np.stack([np.asarray(lengths) * np.cos(theta), np.asarray(lengths) * np.sin(theta)], 1)
+    return np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+
+
+def draw_planar_arm(ax, q, lengths, line=None, **style):
+    """Draw (or move, if ``line`` is given) a planar arm at joint angles q."""
+    pts = planar_arm_points(q, lengths)
+    if line is None:
+        (line,) = ax.plot(pts[:, 0], pts[:, 1], "o-", lw=3, ms=6, **style)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    else:
+        line.set_data(pts[:, 0], pts[:, 1])
+    return line
