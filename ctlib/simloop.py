@@ -202,93 +202,6 @@ def _row(switch_steps, step):
     return r
 
 
-@njit(cache=True, inline='always')
-def closed_loop_rhs(continuous, same_model, kind, y, t_ref, t_plant, ref, tau_d, plant_params,
-                    row, p_model, gains, anti_windup, tau, sat, mats, vecs, k, s):
-    """State derivative k[s] of the closed loop at the state y = (q, qd, eps).
-
-    Continuous control computes the torque from y and the reference row
-    ``t_ref``; digital control keeps the held ``tau``.  When the model is
-    the plant itself (``same_model``, exact computed torque) the plant's
-    M and N are the controller's, computed once.  Returns False when M(q)
-    is not positive definite.  ``gains`` = (kp, kv, ki, tau_max); ``mats``
-    and ``vecs`` are work arrays.
-    """
-    kp, kv, ki, tau_max = gains
-    work_M, work_L, M_hat = mats
-    q, qd, eps, e, ed, qdd, work_n, N_hat = vecs
-    n = q.shape[0]
-    for a in range(n):
-        q[a] = y[a]
-        qd[a] = y[n + a]
-        eps[a] = y[2 * n + a]
-        k[s, 2 * n + a] = 0.0
-    if continuous:
-        for a in range(n):
-            e[a] = ref[t_ref, 0, a] - q[a]
-            ed[a] = ref[t_ref, 1, a] - qd[a]
-        model_terms(kind, q, qd, p_model, M_hat, N_hat)
-        control_law(kind, M_hat, N_hat, e, ed, eps, ref, t_ref, kp, kv, ki, tau_max, tau, sat)
-        for a in range(n):
-            if not (anti_windup and sat[a]):
-                k[s, 2 * n + a] = e[a]
-    if continuous and same_model:            # exact model: reuse M_hat, N_hat
-        for a in range(n):
-            work_n[a] = tau[a] - N_hat[a] - tau_d[t_plant, a]
-            for b in range(n):
-                work_M[a, b] = M_hat[a, b]
-        ok = cholesky_solve(work_M, work_n, work_L, qdd)
-    else:
-        ok = arm_rhs(q, qd, tau, tau_d, t_plant, plant_params, row, work_M, work_n, work_L, qdd)
-    for a in range(n):
-        k[s, a] = qd[a]
-        k[s, n + a] = qdd[a]
-    return ok
-
-
-@njit(cache=True, inline='always')
-def digital_sample(kind, y, j, ref, p_model, gains, anti_windup, Ts, vel_mode, nu, gain,
-                   first, quant, update_model, filters, mats, vecs, tau, sat):
-    """One run of the digital controller at a sample instant (Figure 4.3.3).
-
-    Measures q (quantised to ``quant`` rad if > 0) and qd (or estimates it
-    with the filtered derivative (4.5.7)), computes and saturates tau_k, and
-    advances the discrete integrator eps_k = eps_{k-1} + Ts e_k in y.
-    ``filters`` = (v, ev, q_prev, e_prev), the estimators' memory.
-    """
-    kp, kv, ki, tau_max = gains
-    v, ev, q_prev, e_prev = filters
-    M_hat = mats[2]
-    q, qd, eps, e, ed, qdd, work_n, N_hat = vecs
-    n = q.shape[0]
-    for a in range(n):
-        q[a] = y[a]
-        if quant > 0.0:                      # encoder resolution
-            q[a] = quant * math.floor(y[a] / quant + 0.5)
-        qd[a] = y[n + a]
-        e[a] = ref[j, 0, a] - q[a]
-        ed[a] = ref[j, 1, a] - qd[a]         # measured velocities
-    if vel_mode > 0:                         # filtered derivatives (4.5.7)
-        for a in range(n):
-            v[a] = nu * v[a] + gain * (q[a] - q_prev[a]) / Ts
-            ev[a] = nu * ev[a] + gain * (e[a] - e_prev[a]) / Ts
-            if first:
-                v[a] = 0.0
-                ev[a] = 0.0
-            q_prev[a] = q[a]
-            e_prev[a] = e[a]
-            qd[a] = v[a]
-            ed[a] = ev[a] if vel_mode == 1 else ref[j, 1, a] - v[a]
-    if update_model:
-        model_terms(kind, q, qd, p_model, M_hat, N_hat)
-    for a in range(n):
-        eps[a] = y[2 * n + a]
-    control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, tau, sat)
-    for a in range(n):
-        if not (anti_windup and sat[a]):
-            y[2 * n + a] += Ts * e[a]
-
-
 @njit(cache=True)
 def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
         kind, kp, kv, ki, p_model, tau_max, anti_windup,
@@ -300,61 +213,88 @@ def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
     (q, qd, eps).  ``m >= 1``: digital control every m steps (Ts = m dt)
     with a zero-order hold.  ``ref[j]`` holds (q_d, qd_d, qdd_d) at time
     j dt / 2 (half-step grid); ``hold_ref`` uses the value at the start of
-    each step for all four stages (the book's SYSINP).  Returns
-    (status, last row written).
+    each step for all four stages (the book's SYSINP).  When the model is
+    the plant itself (exact computed torque) the plant's M and N are the
+    controller's, computed once per stage.  Returns (status, last row).
     """
     n = N_JOINTS
-    work_M = np.empty((n, n))
-    work_L = np.zeros((n, n))
-    work_n = np.empty(n)
+    M = np.empty((n, n))
+    L = np.zeros((n, n))
     M_hat = np.zeros((n, n))
     N_hat = np.zeros(n)
-    q = np.empty(n)
+    Nw = np.empty(n)
+    q = np.empty(n)          # the state at a Runge-Kutta stage, in three parts
     qd = np.empty(n)
     eps = np.empty(n)
-    qdd = np.empty(n)
     e = np.empty(n)
     ed = np.empty(n)
     tau = np.zeros(n)
     sat = np.zeros(n, dtype=np.bool_)
-    v = np.zeros(n)              # digital: velocity estimate
-    ev = np.zeros(n)             # digital: velocity-error estimate
+    y = np.empty(3 * n)
+    k = np.zeros((4, 3 * n))
+    qdd = np.empty(n)
+    v = np.zeros(n)          # digital: velocity estimate
+    ev = np.zeros(n)         # digital: velocity-error estimate
     q_prev = np.zeros(n)
     e_prev = np.zeros(n)
-    gains = (kp, kv, ki, tau_max)
-    mats = (work_M, work_L, M_hat)
-    vecs = (q, qd, eps, e, ed, qdd, work_n, N_hat)
-    filters = (v, ev, q_prev, e_prev)
-    y = x0.copy()
-    ys = np.empty(3 * n)
-    k = np.zeros((4, 3 * n))
+    y[:] = x0
     continuous = m == 0
     Ts = m * dt
     gain = (1.0 - nu) if unit_gain else 1.0
     sample = 0
     for i in range(n_steps + 1):
         row = _row(plant_switch, i)
-        same_model = kind == CT
+        same_model = continuous and kind == CT
         for a in range(p_model.shape[0]):
             same_model = same_model and p_model[a] == plant_params[row, a]
+        # ------------- digital controller: sample, compute, hold ------------
         if not continuous and i % m == 0:
-            first = sample == 0 and init_filters
-            update = sample % inner_every == 0
-            digital_sample(kind, y, 2 * i, ref, p_model, gains, anti_windup, Ts, vel_mode, nu,
-                           gain, first, quant, update, filters, mats, vecs, tau, sat)
+            for a in range(n):
+                q[a] = y[a]
+                if quant > 0.0:                      # encoder resolution
+                    q[a] = quant * math.floor(y[a] / quant + 0.5)
+                qd[a] = y[n + a]
+                eps[a] = y[2 * n + a]
+                e[a] = ref[2 * i, 0, a] - q[a]
+                ed[a] = ref[2 * i, 1, a] - qd[a]     # measured velocities
+            if vel_mode > 0:                         # filtered derivatives (4.5.7)
+                for a in range(n):
+                    v[a] = nu * v[a] + gain * (q[a] - q_prev[a]) / Ts
+                    ev[a] = nu * ev[a] + gain * (e[a] - e_prev[a]) / Ts
+                    if sample == 0 and init_filters:
+                        v[a] = 0.0
+                        ev[a] = 0.0
+                    q_prev[a] = q[a]
+                    e_prev[a] = e[a]
+                    qd[a] = v[a]
+                    ed[a] = ev[a] if vel_mode == 1 else ref[2 * i, 1, a] - v[a]
+            if sample % inner_every == 0:            # multirate inner loop
+                model_terms(kind, q, qd, p_model, M_hat, N_hat)
+            control_law(kind, M_hat, N_hat, e, ed, eps, ref, 2 * i, kp, kv, ki, tau_max, tau, sat)
+            for a in range(n):                       # discrete integrator
+                if not (anti_windup and sat[a]):
+                    y[2 * n + a] += Ts * e[a]
             sample += 1
-        # ---------------- one Runge-Kutta step of length dt ----------------
+        # ------------- one Runge-Kutta step of length dt --------------------
         # (at i == n_steps only the first stage runs, to record the torque)
         for s in range(4):
             h = 0.0 if s == 0 else (0.5 * dt if s < 3 else dt)
             j = 2 * i + (0 if s == 0 else (1 if s < 3 else 2))
-            for a in range(3 * n):
-                ys[a] = y[a] + (h * k[s - 1, a] if s > 0 else 0.0)
-            jr = 2 * i if hold_ref else j
-            if not closed_loop_rhs(continuous, same_model, kind, ys, jr, j, ref, tau_d,
-                                   plant_params, row, p_model, gains, anti_windup, tau, sat,
-                                   mats, vecs, k, s):
-                return SINGULAR, i
+            for a in range(n):
+                q[a] = y[a] + h * k[s - 1, a]
+                qd[a] = y[n + a] + h * k[s - 1, n + a]
+                eps[a] = y[2 * n + a] + h * k[s - 1, 2 * n + a]
+                k[s, 2 * n + a] = 0.0
+            if continuous:                           # controller at every stage
+                jr = 2 * i if hold_ref else j
+                for a in range(n):
+                    e[a] = ref[jr, 0, a] - q[a]
+                    ed[a] = ref[jr, 1, a] - qd[a]
+                model_terms(kind, q, qd, p_model, M_hat, N_hat)
+                control_law(kind, M_hat, N_hat, e, ed, eps, ref, jr, kp, kv, ki, tau_max, tau, sat)
+                for a in range(n):
+                    if not (anti_windup and sat[a]):
+                        k[s, 2 * n + a] = e[a]
             if s == 0:
                 for a in range(n):
                     TAU[i, a] = tau[a]
@@ -362,6 +302,19 @@ def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
                     X[i, a] = y[a]
                 if i == n_steps:
                     return OK, n_steps
+            if same_model:                           # plant = model: reuse M, N
+                for a in range(n):
+                    Nw[a] = tau[a] - N_hat[a] - tau_d[j, a]
+                    for b in range(n):
+                        M[a, b] = M_hat[a, b]
+                ok = cholesky_solve(M, Nw, L, qdd)
+            else:
+                ok = arm_rhs(q, qd, tau, tau_d, j, plant_params, row, M, Nw, L, qdd)
+            if not ok:
+                return SINGULAR, i
+            for a in range(n):
+                k[s, a] = qd[a]
+                k[s, n + a] = qdd[a]
         bad = False
         for a in range(3 * n):
             y[a] += dt / 6.0 * (k[0, a] + 2.0 * k[1, a] + 2.0 * k[2, a] + k[3, a])

@@ -126,8 +126,26 @@ def _grid(t_final, dt, Ts):
     return n_steps, m
 
 
+_REFERENCE_CACHE = []          # (reference, n, n_steps, dt, t_half, table), newest last
+
+
 def _reference_table(reference, n, n_steps, dt):
-    """(2 n_steps + 1, 3, n) table of q_d, qd_d, qdd_d on the half-step grid."""
+    """(2 n_steps + 1, 3, n) table of q_d, qd_d, qdd_d on the half-step grid.
+
+    The last few tables are remembered (paths are immutable), so a dashboard
+    that re-simulates with the same reference does not evaluate it again.
+    """
+    for entry in _REFERENCE_CACHE:
+        if entry[0] is reference and entry[1:4] == (n, n_steps, dt):
+            return entry[4], entry[5]
+    t_half, table = _evaluate_reference(reference, n, n_steps, dt)
+    if reference is not None:
+        _REFERENCE_CACHE.append((reference, n, n_steps, dt, t_half, table))
+        del _REFERENCE_CACHE[:-8]
+    return t_half, table
+
+
+def _evaluate_reference(reference, n, n_steps, dt):
     t_half = np.arange(2 * n_steps + 1) * (dt / 2)
     table = np.zeros((t_half.size, 3, n))
     if reference is None:
@@ -275,8 +293,8 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
     sample_times = t[::m][: (last // m) + 1] if m else np.empty(0)
     return SimulationResult(
         t=t[keep], q=X[keep, :n], qd=X[keep, n:2 * n], tau=TAU[keep], eps=X[keep, 2 * n:],
-        q_desired=ref[0:2 * last + 1:2, 0][: last + 1], qd_desired=ref[0:2 * last + 1:2, 1][: last + 1],
-        qdd_desired=ref[0:2 * last + 1:2, 2][: last + 1], status=status,
+        q_desired=ref[0:2 * last + 1:2, 0].copy(), qd_desired=ref[0:2 * last + 1:2, 1].copy(),
+        qdd_desired=ref[0:2 * last + 1:2, 2].copy(), status=status,
         sample_times=sample_times, dt=dt, Ts=Ts)
 
 
