@@ -18,7 +18,7 @@ __version__ = "0.1.0"
 RUNNING_AS_TEST = os.environ.get("CTLIB_TEST", "") not in ("", "0")
 
 from . import arms, controllers, dashboards, digital, exercises, kinematics, paths, plots  # noqa: E402
-from .simulate import SimulationResult, simulate  # noqa: E402
+from .simulate import SimulationResult, simulate, simulate_many  # noqa: E402
 
 __all__ = ["arms", "controllers", "dashboards", "digital", "exercises", "kinematics", "paths",
-           "plots", "simulate", "SimulationResult", "RUNNING_AS_TEST"]
+           "plots", "simulate", "simulate_many", "SimulationResult", "RUNNING_AS_TEST"]

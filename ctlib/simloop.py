@@ -202,7 +202,7 @@ def _row(switch_steps, step):
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
         kind, kp, kv, ki, p_model, tau_max, anti_windup,
         vel_mode, nu, unit_gain, init_filters, quant, inner_every, bound,

@@ -25,7 +25,7 @@ import numpy as np
 
 from .controllers import Controller, gains_array
 
-__all__ = ["simulate", "SimulationResult", "Reference"]
+__all__ = ["simulate", "simulate_many", "SimulationResult", "Reference"]
 
 
 @dataclass(frozen=True)
@@ -296,6 +296,32 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
         q_desired=ref[0:2 * last + 1:2, 0].copy(), qd_desired=ref[0:2 * last + 1:2, 1].copy(),
         qdd_desired=ref[0:2 * last + 1:2, 2].copy(), status=status,
         sample_times=sample_times, dt=dt, Ts=Ts)
+
+
+def simulate_many(jobs, workers=None):
+    """Run several simulations, in parallel threads, for sweeps and stability maps.
+
+    Parameters
+    ----------
+    jobs : iterable of dict
+        Keyword arguments of :func:`simulate`, one dict per run.
+    workers : int or None
+        Number of threads (default: the number of CPUs).  The compiled loop
+        releases the GIL, so built-in controllers run truly in parallel.
+
+    Returns
+    -------
+    list of SimulationResult, in the order of ``jobs``.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = list(jobs)
+    workers = workers or os.cpu_count() or 1
+    if workers == 1 or len(jobs) < 2:
+        return [simulate(**job) for job in jobs]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(lambda job: simulate(**job), jobs))
 
 
 _KIND = {"computed_torque": 0, "pd_gravity": 1, "independent_joint": 2}
