@@ -113,6 +113,19 @@ def arm_rhs(q, qd, tau, tau_d, j, p_plant, row, M, N, L, qdd):
     return cholesky_solve(M, N, L, qdd)
 
 
+@njit(cache=True)
+def sampled_control(kind, q, qd, e, ed, eps, update_model, p_model, M_hat, N_hat, ref, j,
+                    kp, kv, ki, tau_max, tau, sat):
+    """The digital controller's computation at one sample instant.
+
+    A separate (not inlined) function: it runs once per sample, and keeping
+    it out of ``run`` halves the code numba has to compile there.
+    """
+    if update_model:                             # multirate inner loop
+        model_terms(kind, q, qd, p_model, M_hat, N_hat)
+    control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, tau, sat)
+
+
 # ---- batch versions: loop over a leading batch axis (parameter sweeps) ----
 @njit(cache=True)
 def mass_matrix_batch(Q, P, OUT):
@@ -268,9 +281,9 @@ def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
                     e_prev[a] = e[a]
                     qd[a] = v[a]
                     ed[a] = ev[a] if vel_mode == 1 else ref[2 * i, 1, a] - v[a]
-            if sample % inner_every == 0:            # multirate inner loop
-                model_terms(kind, q, qd, p_model, M_hat, N_hat)
-            control_law(kind, M_hat, N_hat, e, ed, eps, ref, 2 * i, kp, kv, ki, tau_max, tau, sat)
+            update_model = sample % inner_every == 0
+            sampled_control(kind, q, qd, e, ed, eps, update_model, p_model, M_hat, N_hat, ref,
+                            2 * i, kp, kv, ki, tau_max, tau, sat)
             for a in range(n):                       # discrete integrator
                 if not (anti_windup and sat[a]):
                     y[2 * n + a] += Ts * e[a]
