@@ -106,7 +106,8 @@ def generate_source(dyn) -> str:
     M = [dyn.M[r, c] for r in range(n) for c in range(n)]
     C = [dyn.C[r, c] for r in range(n) for c in range(n)]
     N = [sum(dyn.C[r, c] * dyn.qd[c] for c in range(n)) + dyn.G[r] + dyn.F[r] for r in range(n)]
-    small = len(dyn.program.needed(C)) <= INLINE_LIMIT
+    size = sum(sp.count_ops(e) for _, e in dyn.program.needed(C)) + sum(map(sp.count_ops, C))
+    small = size <= INLINE_LIMIT
     bias = fn("bias", True, True, N, (n, 1)) if small else _composed_bias(n)
     fk_shape = dyn.fk.shape
     parts = [
@@ -140,9 +141,10 @@ def generate_source(dyn) -> str:
     return "\n".join(parts)
 
 
-#: Above this many intermediate lines, ``bias`` calls ``coriolis_matrix``
-#: instead of repeating its code (numba compile time grows with code size).
-INLINE_LIMIT = 400
+#: Above this many operations in C(q, qd), ``bias`` calls ``coriolis_matrix``
+#: instead of repeating its code, and no function is inlined into the
+#: simulation loop: numba's compile time grows faster than the code size.
+INLINE_LIMIT = 800
 
 
 def _composed_bias(n):

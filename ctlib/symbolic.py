@@ -269,6 +269,21 @@ def dh_transform(a, alpha, d, theta, trig=None):
                       [0, 0, 0, 1]])
 
 
+def _dh_inverse(link, qi, trig):
+    """A^-1 = [[R^T, -R^T p], [0, 1]] of a DH link, with R^T p = (a, d sin alpha, d cos alpha).
+
+    Written out so that the joint angle stays out of the translation.
+    """
+    theta = link.theta + (qi if link.joint == "revolute" else 0)
+    d = link.d + (qi if link.joint == "prismatic" else 0)
+    ct, st = trig if trig is not None else (sp.cos(theta), sp.sin(theta))
+    ca, sa = sp.cos(link.alpha), sp.sin(link.alpha)
+    return sp.Matrix([[ct, st, 0, -link.a],
+                      [-st * ca, ct * ca, sa, -d * sa],
+                      [st * sa, -ct * sa, ca, -d * ca],
+                      [0, 0, 0, 1]])
+
+
 @dataclass
 class Dynamics:
     """Result of :func:`derive`: symbols, program and output expressions.
@@ -350,10 +365,12 @@ def derive(chain: Chain) -> Dynamics:
 
     # Forward kinematics: frames 0..n, with an intermediate symbol per entry.
     frames = [sp.eye(4)]
+    trigs = []
     for link, qi in zip(chain.links, q):
         theta = link.theta + (qi if link.joint == "revolute" else 0)
         d = link.d + (qi if link.joint == "prismatic" else 0)
         trig = prog.let_trig(theta, qi) if link.joint == "revolute" else None
+        trigs.append(trig)
         T = frames[-1] * dh_transform(link.a, link.alpha, d, theta, trig)
         frames.append(prog.let_matrix(T))
 
@@ -375,23 +392,35 @@ def derive(chain: Chain) -> Dynamics:
                 Jw[:, j] = joint_axis(j)[0]
         return Jw
 
+    # Dynamics in each link's own frame i (body Jacobians).  The axis of
+    # joint j and the origin o_{j-1}, seen from frame i, come from the inverse
+    # chain iT_{j-1} = A_i^-1 ... A_j^-1, which does not involve q_j's angle:
+    # so M, for instance, never depends on q_1 even before simplification,
+    # and the derivatives needed by the Christoffel symbols stay sparse.
     gvec = sp.Matrix(chain.gravity)
     M = sp.zeros(n, n)
     G = sp.zeros(n, 1)
     P = sp.zeros(1, 1)                     # potential energy -sum m_i g^T p_ci
+    inverses = [_dh_inverse(lk, qi, tr) for lk, qi, tr in zip(chain.links, q, trigs)]
     for i, link in enumerate(chain.links, start=1):
-        T = frames[i]
-        R = T[:3, :3]
-        pc = prog.let_matrix(R * sp.Matrix(link.com) + T[:3, 3])
+        com = sp.Matrix(link.com)
+        B = sp.eye(4)                      # iT_j, for j = i, i-1, ..., 0
+        Jv, Jw = sp.zeros(3, n), sp.zeros(3, n)
+        for j in range(i, 0, -1):
+            B = prog.let_matrix(B * inverses[j - 1])       # now iT_{j-1}
+            z, o = B[:3, 2], B[:3, 3]
+            if chain.links[j - 1].joint == "revolute":
+                Jv[:, j - 1] = prog.let_matrix(z.cross(com - o))
+                Jw[:, j - 1] = z
+            else:
+                Jv[:, j - 1] = z
+        g_i = prog.let_matrix(B[:3, :3] * gvec)            # gravity in frame i
         if link.mass != 0:
-            Jv = point_jacobian(pc, i)
             M += link.mass * (Jv.T * Jv)
-            G -= Jv.T * (link.mass * gvec)
-            P -= link.mass * (gvec.T * pc)
+            G -= Jv.T * (link.mass * g_i)
+            P -= link.mass * (g_i.T * (com - B[:3, 3]))
         if link.inertia is not None and sp.Matrix(link.inertia) != sp.zeros(3, 3):
-            Jw = angular_jacobian(i)
-            I0 = prog.let_matrix(R * sp.Matrix(link.inertia) * R.T)
-            M += Jw.T * I0 * Jw
+            M += Jw.T * sp.Matrix(link.inertia) * Jw
     upper = {(r, c): prog.let(M[r, c]) for r in range(n) for c in range(r, n)}
     M = sp.Matrix(n, n, lambda r, c: upper[(min(r, c), max(r, c))])
     G = prog.let_matrix(G)
