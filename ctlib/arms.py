@@ -102,6 +102,10 @@ class Arm:
         """Evaluate generated function ``name`` on points or batches."""
         p = self.p if p is None else _as_array(p)
         arrays = [_as_array(a) for a in arrays]
+        if p.ndim == 1 and all(a.shape == (self.n,) for a in arrays):   # one point: fast path
+            out = np.zeros(shape)
+            getattr(self._module, name)(*arrays, p, out)
+            return out
         for a in arrays:
             if a.shape[-1:] != (self.n,):
                 raise ValueError(f"expected arrays with last axis of length {self.n} "
@@ -170,6 +174,13 @@ class Arm:
         tau_d = np.zeros(self.n) if tau_d is None else tau_d
         q, qd, tau, tau_d = (_as_array(a) for a in (q, qd, tau, tau_d))
         p = self.p if p is None else _as_array(p)
+        if p.ndim == 1 and q.shape == qd.shape == tau.shape == tau_d.shape == (self.n,):
+            out = np.zeros((1, self.n))
+            self._module.forward_dynamics_batch(q[None], qd[None], tau[None], tau_d[None],
+                                                p[None], out)
+            if np.isnan(out).any():
+                raise np.linalg.LinAlgError("the mass matrix is not positive definite at the given q")
+            return out[0]
         batch = np.broadcast_shapes(q.shape[:-1], qd.shape[:-1], tau.shape[:-1],
                                     tau_d.shape[:-1], p.shape[:-1])
         flat = [np.ascontiguousarray(np.broadcast_to(a, batch + a.shape[-1:]).reshape(-1, a.shape[-1]))

@@ -130,9 +130,12 @@ class Controller:
             raise ValueError(f"inner_every must be >= 1, got {self.inner_every}")
 
     def gains(self, n):
-        """(kp, kv, ki) as float vectors of length n."""
-        return (gains_array(self.kp, n, "kp"), gains_array(self.kv, n, "kv"),
-                gains_array(self.ki, n, "ki"))
+        """(kp, kv, ki) as float vectors of length n (computed once per n)."""
+        cache = self.__dict__.setdefault("_gains", {})
+        if n not in cache:
+            cache[n] = (gains_array(self.kp, n, "kp"), gains_array(self.kv, n, "kv"),
+                        gains_array(self.ki, n, "ki"))
+        return cache[n]
 
     @property
     def has_integrator(self):
@@ -157,7 +160,7 @@ class Controller:
         e, ed = q_d - q, qd_d - np.asarray(qd, float)
         v = kv * ed + kp * e + (0.0 if eps is None else ki * eps)
         if self.kind == "computed_torque":
-            return self.model.M(q) @ (qdd_d + v) + self.model.N(q, qd)
+            return self.model.M(q) @ (qdd_d + v) + self.model.N(q, np.asarray(qd, float))
         if self.kind == "pd_gravity":
             return v + self.model.G(q)
         return v
