@@ -38,7 +38,7 @@ from sympy.printing.pycode import PythonCodePrinter
 __all__ = ["cache_dir", "load_module", "generate_source", "CODEGEN_VERSION"]
 
 #: Bump when the generated code changes shape (invalidates the cache).
-CODEGEN_VERSION = "1"
+CODEGEN_VERSION = "2"
 
 
 def cache_dir() -> Path:
@@ -132,6 +132,7 @@ def generate_source(dyn) -> str:
         else _composed_mass_bias(),
         fn("potential_energy", True, False, list(dyn.P), (1, 1)),
         fn("fk", True, False, list(dyn.fk), fk_shape),
+        _task_output(dyn),
         fn("jacobian", True, False, list(dyn.J), dyn.J.shape),
         fn("jdot_qdot", True, True, list(dyn.Jdot_qd), (dyn.J.rows, 1)),
     ]
@@ -160,6 +161,16 @@ def bias(q, qd, p, out):
         for j in range({n}):
             acc += C[k, j] * qd[j]
         out[k] += acc + f[k]
+"""
+
+
+def _task_output(dyn):
+    """y = h(q) as a vector for Cartesian control: fk itself, or a stub for 4x4 poses."""
+    if dyn.fk.shape[1] == 1:
+        return "task_output = fk\n"
+    return """@njit(cache=True)
+def task_output(q, p, out):
+    out[:] = np.nan          # a pose is not a vector: Cartesian CT needs task 'xy' or 'xyphi'
 """
 
 

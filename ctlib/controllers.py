@@ -15,6 +15,7 @@ approximate computed torque    ``tau = M_hat (qdd_d + v) + N_hat``      (4.4.43)
 PD plus gravity                ``tau = v + G_hat(q)``                   (4.4.49)
 independent joint PD / PID     ``tau = v``                              (4.4.51), Table 4.4.1
 digital computed torque        ``tau_k = M(q_k)(qdd_d_k + v_k) + N(q_k, qd_k)``  (4.5.3)
+Cartesian computed torque      ``tau = M J^-1 (yd'' - J' q' + v_y) + N``  (4.7.7), (4.7.10)
 =============================  ===============================================
 
 "Approximate" computed torque is the same law with a model (``M_hat``,
@@ -31,10 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["Controller", "VelocityFilter", "computed_torque", "approximate_computed_torque",
+           "cartesian_computed_torque",
            "pd_gravity", "independent_joint", "digital_computed_torque", "zero_torque",
            "critical_gains", "lq_gains", "lq_gains_riccati", "gains_array"]
 
-KINDS = ("computed_torque", "pd_gravity", "independent_joint")
+KINDS = ("computed_torque", "pd_gravity", "independent_joint", "cartesian_computed_torque")
 
 
 def gains_array(value, n, name="gain"):
@@ -108,6 +110,9 @@ class Controller:
     anti_windup : bool
         Stop integrating a joint's error while its torque is saturated
         (conditional integration).
+    damping : float
+        Cartesian only: lambda of the damped least-squares inverse
+        J^T (J J^T + lambda^2 I)^-1 used in place of J^-1 (0: exact inverse).
     """
 
     kind: str
@@ -119,6 +124,7 @@ class Controller:
     velocity_filter: VelocityFilter | None = None
     inner_every: int = 1
     anti_windup: bool = False
+    damping: float = 0.0
     name: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -159,11 +165,24 @@ class Controller:
         q_d, qd_d, qdd_d = (np.asarray(r, float) for r in ref)
         e, ed = q_d - q, qd_d - np.asarray(qd, float)
         v = kv * ed + kp * e + (0.0 if eps is None else ki * eps)
+        if self.kind == "cartesian_computed_torque":
+            return self._cartesian_torque(q, np.asarray(qd, float), (q_d, qd_d, qdd_d), eps, kp, kv, ki)
         if self.kind == "computed_torque":
             return self.model.M(q) @ (qdd_d + v) + self.model.N(q, np.asarray(qd, float))
         if self.kind == "pd_gravity":
             return v + self.model.G(q)
         return v
+
+    def _cartesian_torque(self, q, qd, ref, eps, kp, kv, ki):
+        """(4.7.10) with ``ref`` the task-space reference (y_d, y_d', y_d'')."""
+        model = self.model
+        J = model.jacobian(q)
+        e_y = ref[0] - model.fk(q)
+        ed_y = ref[1] - J @ qd
+        b = ref[2] - model.jdot_qdot(q, qd) + kv * ed_y + kp * e_y + (0.0 if eps is None else ki * eps)
+        A = J @ J.T + self.damping**2 * np.eye(J.shape[0])
+        x = J.T @ np.linalg.solve(A, b)
+        return model.M(q) @ x + model.N(q, qd)
 
 
 def computed_torque(model, kp, kv, ki=0.0, anti_windup=False):
@@ -195,6 +214,22 @@ def independent_joint(kp, kv, ki=0.0, anti_windup=False):
     """Classical independent-joint PD or PID control (Table 4.4.1)."""
     return Controller("independent_joint", kp, kv, ki, anti_windup=anti_windup,
                       name="classical PID" if np.any(np.asarray(ki) != 0) else "classical PD")
+
+
+def cartesian_computed_torque(model, kp, kv, ki=0.0, damping=0.0):
+    """Cartesian computed torque (4.7.7)-(4.7.10) on the end-effector output y = h(q).
+
+    ``tau = M J^-1 (y_d'' - J' q' + Kv e_y' + Kp e_y) + N`` with
+    ``e_y = y_d - y``.  The reference given to :func:`ctlib.simulate` is then a
+    *task-space* path (e.g. :func:`ctlib.paths.circle`), and the result's
+    ``e`` is the Cartesian error.  The model's task must be square: ``xy``
+    for two joints, ``xyphi`` for three planar joints.  ``damping`` > 0 uses
+    the damped least-squares inverse near singular configurations.
+    """
+    if damping < 0:
+        raise ValueError(f"damping must be >= 0, got {damping}")
+    return Controller("cartesian_computed_torque", kp, kv, ki, model=model,
+                      damping=float(damping), name="Cartesian computed torque")
 
 
 def zero_torque():

@@ -28,7 +28,7 @@ from numba import njit  # noqa: F401
 # Placeholders so this file can be read and imported on its own; the
 # generated module defines the real ones above the template.
 mass_matrix = coriolis_matrix = bias = mass_bias = gravity = friction = None
-potential_energy = fk = jacobian = jdot_qdot = None
+potential_energy = fk = task_output = jacobian = jdot_qdot = None
 N_JOINTS = 0
 
 # --- template starts here ---
@@ -38,8 +38,10 @@ N_JOINTS = 0
 CT = 0            # computed torque: M_hat (qdd_d + v) + N_hat        (4.4.14, 4.4.36, 4.4.43)
 PD_GRAVITY = 1    # PD(+I) plus gravity: v + G_hat                      (4.4.49)
 INDEPENDENT = 2   # independent joint PD/PID: v                         (Table 4.4.1)
+CARTESIAN = 3     # Cartesian computed torque: M_hat x + N_hat,
+#                   x = J^-1 (yd''  - J' q' + v_y)                         (4.7.7), (4.7.10)
 
-OK, NOT_FINITE, OUT_OF_BOUND, SINGULAR = 0, 1, 2, 3
+OK, NOT_FINITE, OUT_OF_BOUND, SINGULAR, SINGULAR_JACOBIAN = 0, 1, 2, 3, 4
 
 
 @njit(cache=True, inline='always')
@@ -74,22 +76,27 @@ def cholesky_solve(A, b, L, x):
 @njit(cache=True, inline='always')
 def model_terms(kind, q, qd, p_model, M_hat, N_hat):
     """The inner loop's model: M_hat, N_hat (CT) or G_hat in N_hat (PD-gravity)."""
-    if kind == CT:
+    if kind == CT or kind == CARTESIAN:
         mass_bias(q, qd, p_model, M_hat, N_hat)
     elif kind == PD_GRAVITY:
         gravity(q, p_model, N_hat)
 
 
 @njit(cache=True, inline='always')
-def control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, tau, sat):
+def control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, x, tau, sat):
     """Outer PD/PID loop v = Kv e' + Kp e + Ki eps, the inner loop, saturation.
 
     ``ref[j, 2]`` is the desired acceleration; ``sat[i]`` tells whether
-    joint i's torque was limited to ``tau_max[i]``.
+    joint i's torque was limited to ``tau_max[i]``.  For Cartesian computed
+    torque ``x`` is the joint acceleration command of :func:`cartesian_command`.
     """
     n = e.shape[0]
     for i in range(n):
-        if kind == CT:
+        if kind == CARTESIAN:
+            acc = N_hat[i]
+            for k in range(n):
+                acc += M_hat[i, k] * x[k]
+        elif kind == CT:
             acc = N_hat[i]
             for k in range(n):
                 acc += M_hat[i, k] * (ref[j, 2, k] + kv[k] * ed[k] + kp[k] * e[k] + ki[k] * eps[k])
@@ -99,6 +106,51 @@ def control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, tau
                 acc += N_hat[i]
         sat[i] = abs(acc) > tau_max[i]
         tau[i] = math.copysign(tau_max[i], acc) if sat[i] else acc
+
+
+@njit(cache=True)
+def cartesian_command(q, qd, p, ref, j, kp, kv, ki, eps, damping, e, ed, x):
+    """Task-space outer loop of Cartesian computed torque (4.7.7)-(4.7.10).
+
+    With y = h(q) the end-effector output, e_y = y_d - y and
+    e_y' = y_d' - J q' (4.7.16), the joint acceleration command is
+    ``x = J^-1 (y_d'' - J' q' + Kv e_y' + Kp e_y + Ki eps)``, computed as
+    ``J^T (J J^T + damping^2 I)^-1 (...)``: exactly J^-1 when damping = 0,
+    the damped least-squares inverse near singularities otherwise.  Writes
+    e_y, e_y' into e, ed; returns False when J J^T + damping^2 I is singular.
+    """
+    n = q.shape[0]
+    y = np.empty(n)
+    J = np.empty((n, n))
+    jdq = np.empty(n)
+    A = np.empty((n, n))
+    L = np.zeros((n, n))
+    w = np.empty(n)
+    b = np.empty(n)
+    task_output(q, p, y)
+    jacobian(q, p, J)
+    jdot_qdot(q, qd, p, jdq)
+    for r in range(n):
+        ydot = 0.0
+        for c in range(n):
+            ydot += J[r, c] * qd[c]
+        e[r] = ref[j, 0, r] - y[r]
+        ed[r] = ref[j, 1, r] - ydot
+        b[r] = ref[j, 2, r] - jdq[r] + kv[r] * ed[r] + kp[r] * e[r] + ki[r] * eps[r]
+    for r in range(n):
+        for c in range(n):
+            acc = damping * damping if r == c else 0.0
+            for k in range(n):
+                acc += J[r, k] * J[c, k]
+            A[r, c] = acc
+    if not cholesky_solve(A, b, L, w):
+        return False
+    for c in range(n):
+        acc = 0.0
+        for r in range(n):
+            acc += J[r, c] * w[r]
+        x[c] = acc
+    return True
 
 
 @njit(cache=True, inline='always')
@@ -115,15 +167,20 @@ def arm_rhs(q, qd, tau, tau_d, j, p_plant, row, M, N, L, qdd):
 
 @njit(cache=True)
 def sampled_control(kind, q, qd, e, ed, eps, update_model, p_model, M_hat, N_hat, ref, j,
-                    kp, kv, ki, tau_max, tau, sat):
+                    kp, kv, ki, tau_max, damping, x, tau, sat):
     """The digital controller's computation at one sample instant.
 
     A separate (not inlined) function: it runs once per sample, and keeping
-    it out of ``run`` halves the code numba has to compile there.
+    it out of ``run`` halves the code numba has to compile there.  Returns
+    False when a Cartesian controller meets a singular Jacobian.
     """
     if update_model:                             # multirate inner loop
         model_terms(kind, q, qd, p_model, M_hat, N_hat)
-    control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, tau, sat)
+    if kind == CARTESIAN:
+        if not cartesian_command(q, qd, p_model, ref, j, kp, kv, ki, eps, damping, e, ed, x):
+            return False
+    control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, x, tau, sat)
+    return True
 
 
 # ---- batch versions: loop over a leading batch axis (parameter sweeps) ----
@@ -217,7 +274,7 @@ def _row(switch_steps, step):
 
 @njit(cache=True, nogil=True)
 def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
-        kind, kp, kv, ki, p_model, tau_max, anti_windup,
+        kind, kp, kv, ki, p_model, tau_max, anti_windup, damping,
         vel_mode, nu, unit_gain, init_filters, quant, inner_every, bound,
         X, TAU):
     """Integrate the closed loop; fill X (q, qd, eps per row) and TAU.
@@ -246,6 +303,7 @@ def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
     y = np.empty(3 * n)
     k = np.zeros((4, 3 * n))
     qdd = np.empty(n)
+    x = np.zeros(n)          # Cartesian: joint acceleration command
     v = np.zeros(n)          # digital: velocity estimate
     ev = np.zeros(n)         # digital: velocity-error estimate
     q_prev = np.zeros(n)
@@ -257,7 +315,7 @@ def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
     sample = 0
     for i in range(n_steps + 1):
         row = _row(plant_switch, i)
-        same_model = continuous and kind == CT
+        same_model = continuous and (kind == CT or kind == CARTESIAN)
         for a in range(p_model.shape[0]):
             same_model = same_model and p_model[a] == plant_params[row, a]
         # ------------- digital controller: sample, compute, hold ------------
@@ -282,8 +340,9 @@ def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
                     qd[a] = v[a]
                     ed[a] = ev[a] if vel_mode == 1 else ref[2 * i, 1, a] - v[a]
             update_model = sample % inner_every == 0
-            sampled_control(kind, q, qd, e, ed, eps, update_model, p_model, M_hat, N_hat, ref,
-                            2 * i, kp, kv, ki, tau_max, tau, sat)
+            if not sampled_control(kind, q, qd, e, ed, eps, update_model, p_model, M_hat, N_hat,
+                                   ref, 2 * i, kp, kv, ki, tau_max, damping, x, tau, sat):
+                return SINGULAR_JACOBIAN, i
             for a in range(n):                       # discrete integrator
                 if not (anti_windup and sat[a]):
                     y[2 * n + a] += Ts * e[a]
@@ -304,7 +363,12 @@ def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
                     e[a] = ref[jr, 0, a] - q[a]
                     ed[a] = ref[jr, 1, a] - qd[a]
                 model_terms(kind, q, qd, p_model, M_hat, N_hat)
-                control_law(kind, M_hat, N_hat, e, ed, eps, ref, jr, kp, kv, ki, tau_max, tau, sat)
+                if kind == CARTESIAN:
+                    if not cartesian_command(q, qd, p_model, ref, jr, kp, kv, ki, eps, damping,
+                                             e, ed, x):
+                        return SINGULAR_JACOBIAN, i
+                control_law(kind, M_hat, N_hat, e, ed, eps, ref, jr, kp, kv, ki, tau_max, x,
+                            tau, sat)
                 for a in range(n):
                     if not (anti_windup and sat[a]):
                         k[s, 2 * n + a] = e[a]

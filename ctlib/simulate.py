@@ -50,7 +50,10 @@ class SimulationResult:
     q, qd : (K, n) joint positions (rad or m) and velocities
     tau : (K, n) torque actually applied (after saturation), N m
     e, ed : (K, n) tracking error q_d - q and its derivative
-    q_desired, qd_desired, qdd_desired : (K, n) the reference
+    q_desired, qd_desired, qdd_desired : (K, n) the reference (in task space,
+        y_d, y_d', y_d'', for a Cartesian controller)
+    y, yd : (K, m) or None
+        End-effector output h(q) and its velocity J q' (Cartesian controllers)
     eps : (K, n) integral of the error (PID), zeros otherwise
     status : str
         ``"ok"`` or why the run stopped (e.g. "diverged at t = 1.23 s: ...").
@@ -69,14 +72,17 @@ class SimulationResult:
     sample_times: np.ndarray = field(default_factory=lambda: np.empty(0))
     dt: float = 0.0
     Ts: float | None = None
+    y: np.ndarray | None = None
+    yd: np.ndarray | None = None
 
     @property
     def e(self):
-        return self.q_desired - self.q
+        """Tracking error: q_d - q, or y_d - y for a Cartesian controller."""
+        return self.q_desired - (self.q if self.y is None else self.y)
 
     @property
     def ed(self):
-        return self.qd_desired - self.qd
+        return self.qd_desired - (self.qd if self.yd is None else self.yd)
 
     @property
     def ok(self):
@@ -195,7 +201,8 @@ def _plant_schedule(arm, plant_changes, dt):
 
 
 _STATUS = {1: "the state became infinite or NaN", 2: "the state exceeded the bound {bound:g}",
-           3: "the mass matrix stopped being positive definite"}
+           3: "the mass matrix stopped being positive definite",
+           4: "the Jacobian became singular (use damping > 0 near the workspace boundary)"}
 
 
 # --------------------------------------------------------------------------
@@ -260,6 +267,11 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
     if method == "adaptive" and Ts is not None:
         raise ValueError("method='adaptive' is for continuous control; digital control "
                          "integrates with RK4 between samples")
+    cartesian = is_builtin and controller.kind == "cartesian_computed_torque"
+    if cartesian and (controller.model._module.TASK_DIM != n
+                      or controller.model._module.FK_SHAPE[1] != 1):
+        raise ValueError("Cartesian computed torque needs a square task: y = (x, y) for two "
+                         "joints or (x, y, phi) for three planar joints")
     x0 = np.zeros(2 * n) if x0 is None else np.asarray(x0, dtype=float).ravel()
     if x0.shape != (2 * n,):
         raise ValueError(f"x0 must be the flat state [q, qd] of length {2 * n}, got {x0.shape}")
@@ -291,11 +303,16 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
                   + _STATUS[code].format(bound=bound))
     keep = slice(0, last + 1)
     sample_times = t[::m][: (last // m) + 1] if m else np.empty(0)
+    y = yd = None
+    if cartesian:
+        q, qd = X[keep, :n], X[keep, n:2 * n]
+        y = controller.model.fk(q)
+        yd = np.einsum("kij,kj->ki", controller.model.jacobian(q), qd)
     return SimulationResult(
         t=t[keep], q=X[keep, :n], qd=X[keep, n:2 * n], tau=TAU[keep], eps=X[keep, 2 * n:],
         q_desired=ref[0:2 * last + 1:2, 0].copy(), qd_desired=ref[0:2 * last + 1:2, 1].copy(),
         qdd_desired=ref[0:2 * last + 1:2, 2].copy(), status=status,
-        sample_times=sample_times, dt=dt, Ts=Ts)
+        sample_times=sample_times, dt=dt, Ts=Ts, y=y, yd=yd)
 
 
 def simulate_many(jobs, workers=None):
@@ -324,7 +341,8 @@ def simulate_many(jobs, workers=None):
         return list(pool.map(lambda job: simulate(**job), jobs))
 
 
-_KIND = {"computed_torque": 0, "pd_gravity": 1, "independent_joint": 2}
+_KIND = {"computed_torque": 0, "pd_gravity": 1, "independent_joint": 2,
+         "cartesian_computed_torque": 3}
 
 
 def _run_compiled(arm, ctl, x0, n_steps, dt, m, ref, hold, tau_d, plant_p, plant_steps,
@@ -337,7 +355,7 @@ def _run_compiled(arm, ctl, x0, n_steps, dt, m, ref, hold, tau_d, plant_p, plant
     code, last = arm._module.run(
         y0, n_steps, float(dt), int(m), ref, bool(hold), tau_d, plant_p, plant_steps,
         _KIND[ctl.kind], kp, kv, ki, np.ascontiguousarray(p_model, dtype=float), tau_lim,
-        bool(ctl.anti_windup), vel_mode, float(vf.nu if vf else 0.0),
+        bool(ctl.anti_windup), float(ctl.damping), vel_mode, float(vf.nu if vf else 0.0),
         bool(vf.unit_gain if vf else False), bool(vf.initialise if vf else True),
         float(vf.quantum if vf else 0.0), int(ctl.inner_every), float(bound), X, TAU)
     return int(code), int(last)
@@ -372,12 +390,15 @@ def _run_python(arm, ctl, x0, n_steps, dt, m, ref, hold, tau_d, plant_p, plant_s
 
     for i in range(n_steps + 1):
         p_row = plant_p[np.searchsorted(plant_steps, i, side="right") - 1]
-        if m and i % m == 0:
-            tau, sat = control(2 * i, y)
-            if integrate:
-                y[2 * n:] += m * dt * np.where(anti_windup & sat, 0.0, ref[2 * i, 0] - y[:n])
-        elif not m:
-            tau, _ = control(2 * i, y)
+        try:
+            if m and i % m == 0:
+                tau, sat = control(2 * i, y)
+                if integrate:
+                    y[2 * n:] += m * dt * np.where(anti_windup & sat, 0.0, ref[2 * i, 0] - y[:n])
+            elif not m:
+                tau, _ = control(2 * i, y)
+        except np.linalg.LinAlgError:
+            return 4, i
         TAU[i], X[i] = tau, y
         if i == n_steps:
             break
@@ -386,11 +407,15 @@ def _run_python(arm, ctl, x0, n_steps, dt, m, ref, hold, tau_d, plant_p, plant_s
                                            (1.0, 2 * i + 2))):
             ys = y if stage == 0 else y + frac * dt * ks[-1]
             jr = 2 * i if hold else j
-            if m:
-                tq, deps = tau, np.zeros(n)
-            else:
-                tq, sat = control(jr, ys)
-                deps = np.where(anti_windup & sat, 0.0, ref[jr, 0] - ys[:n]) if integrate else np.zeros(n)
+            try:
+                if m:
+                    tq, deps = tau, np.zeros(n)
+                else:
+                    tq, sat = control(jr, ys)
+                    deps = (np.where(anti_windup & sat, 0.0, ref[jr, 0] - ys[:n]) if integrate
+                            else np.zeros(n))
+            except np.linalg.LinAlgError:
+                return 4, i
             try:
                 ks.append(np.concatenate([rhs(j, ys, tq, p_row), deps]))
             except np.linalg.LinAlgError:

@@ -179,3 +179,34 @@ def test_bad_inputs_raise_clear_errors(arm):
         ctlib.simulate(arm, C.computed_torque(arm, [1, 2, 3], 20), BOOK_REF, 1.0)
     with pytest.raises(ValueError, match="method must be"):
         ctlib.simulate(arm, ctl, BOOK_REF, 1.0, method="euler")
+
+
+def test_cartesian_computed_torque_tracks_the_circle():
+    arm = ctlib.arms.two_link_planar(a1=2.0, a2=2.0)
+    circle = ctlib.paths.circle((2.0, 1.0), 0.5)              # Example 4.2-1
+    th1, th2 = ctlib.kinematics.two_link_ik(2.5, 1.0, 2.0, 2.0)
+    x0 = [th1, th2, 0.0, 0.0]
+    ctl = C.cartesian_computed_torque(arm, 100.0, 20.0)
+    res = ctlib.simulate(arm, ctl, circle, 2 * math.pi, x0=x0)
+    assert res.ok and res.y.shape == res.q.shape
+    assert np.abs(res.e[0]).max() < 1e-12                      # starts on the circle
+    assert np.abs(res.e[res.t > 1.0]).max() < 1e-4             # Cartesian error, m
+    p, _, _ = circle(res.t)
+    assert np.allclose(arm.fk(res.q), res.y) and np.abs(res.y - p)[res.t > 1].max() < 1e-4
+    slow = ctlib.simulate(arm, lambda t, q, qd, r: ctl.torque(t, q, qd, r), circle, 0.3, x0=x0)
+    assert np.abs(slow.q - res.q[: slow.t.size]).max() < 1e-12
+    with pytest.raises(ValueError, match="square task"):
+        ctlib.simulate(arm, C.cartesian_computed_torque(ctlib.arms.three_link_planar(), 1, 1),
+                       circle, 0.1)
+
+
+def test_cartesian_near_the_boundary_needs_damping():
+    arm = ctlib.arms.two_link_planar(a1=2.0, a2=2.0)
+    far = ctlib.paths.circle((3.5, 0.0), 0.6, phase=math.pi)    # leaves the workspace (r = 4.1 > 4)
+    th1, th2 = ctlib.kinematics.two_link_ik(2.9, 0.0, 2.0, 2.0)
+    x0 = [th1, th2, 0.0, 0.0]
+    plain = ctlib.simulate(arm, C.cartesian_computed_torque(arm, 100, 20), far, 2 * math.pi, x0=x0)
+    damped = ctlib.simulate(arm, C.cartesian_computed_torque(arm, 100, 20, damping=0.05), far,
+                            2 * math.pi, x0=x0)
+    assert plain.status.startswith("diverged at t =")
+    assert damped.ok and np.abs(damped.e).max() < 0.2
