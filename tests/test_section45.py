@@ -1,0 +1,627 @@
+# test_section45.py - tests for ctlib.section45 (notebook 4.5, digital robot control)
+"""Tests for :mod:`ctlib.section45`.
+
+Numbers are checked against something computed another way: closed forms
+(the sampled PD boundary 1/omega_n, the BLT frequency warping, the area of
+the mapped torque box), the compiled simulator against the plain-Python
+controller, the arm's forward dynamics, or a signal built by hand.  The
+dashboards are called directly (as a slider move would) and asserted on
+their line data and text; their times are printed, not asserted.
+"""
+import math
+import time
+
+import numpy as np
+import pytest
+
+import ctlib
+from ctlib import controllers, digital
+from ctlib import section45 as s45
+from ctlib.dashboards import Dashboard
+from ctlib.simulate import SimulationResult
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return s45.book_arm()
+
+
+@pytest.fixture(scope="module")
+def study():
+    return s45.sample_period_study((0.005, 0.02, 0.05, 0.1))
+
+
+def timed(update, **params):
+    start = time.perf_counter()
+    text = update(**params)
+    elapsed = time.perf_counter() - start
+    print(f"{update.__qualname__.split('.')[0]}({params}): {1000 * elapsed:.1f} ms")
+    return text
+
+
+def fake_result(t, e, Ts, dt):
+    """A SimulationResult whose error is ``e`` (one joint repeated), q_desired = e, q = 0."""
+    e = np.column_stack([e, e])
+    z = np.zeros_like(e)
+    return SimulationResult(t=t, q=z, qd=z, tau=z, q_desired=e, qd_desired=z, qdd_desired=z,
+                            eps=z, dt=dt, Ts=Ts)
+
+
+# ---------------------------------------------------------------------------
+# Set-up and Example 4.5-1a
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("Ts", [0.005, 0.012, 0.02, 0.095, 0.1])
+def test_default_step_divides_the_period(Ts):
+    dt = s45.default_step(Ts)
+    m = Ts / dt
+    assert dt <= 0.005 + 1e-15 and abs(m - round(m)) < 1e-9
+    assert Ts / math.ceil(Ts / 0.005 - 1e-9) == dt
+    with pytest.raises(ValueError, match="positive"):
+        s45.default_step(0.0)
+
+
+def test_book_reference_is_example_441():
+    t = np.linspace(0, 3, 7)
+    q, qd, qdd = s45.book_reference()(t)
+    np.testing.assert_allclose(q[:, 0], 0.1 * np.sin(np.pi * t), atol=1e-12)
+    np.testing.assert_allclose(q[:, 1], 0.1 * np.cos(np.pi * t), atol=1e-12)
+    np.testing.assert_allclose(qdd, -np.pi ** 2 * q, atol=1e-12)
+
+
+def test_sampled_and_intersample_error_on_a_built_signal():
+    # e(t) = sin(pi t / Ts): zero at every sample, +-1 in between.
+    Ts, dt = 0.1, 0.005
+    t = np.arange(0, 4.0 + dt / 2, dt)
+    res = fake_result(t, np.sin(np.pi * t / Ts), Ts, dt)
+    rows = s45.sample_rows(res)
+    np.testing.assert_allclose(res.t[rows], np.arange(rows.size) * Ts, atol=1e-12)
+    at_k, between = s45.sampled_and_intersample_error(res, after=1.0)
+    assert at_k < 1e-12 and between == pytest.approx(1.0)
+    assert math.isnan(s45.sampled_and_intersample_error(res, after=10.0)[0])
+
+
+def test_alternation_fraction():
+    assert s45.alternation_fraction([0, 1, 0, 1, 0, 1]) == 1.0
+    assert s45.alternation_fraction(np.arange(10.0)) == 0.0
+    assert s45.alternation_fraction([0, 1, 0, 1, 2]) == pytest.approx(2 / 3)
+    assert s45.alternation_fraction([1.0, 1.0, 1.0, 1.0]) == 0.0      # standing still is no flip
+    assert math.isnan(s45.alternation_fraction([1.0, 2.0]))
+
+
+def test_sample_period_study_reproduces_example_451a(study):
+    worst = [r.max_error(2.0) for r in study.values()]
+    assert all(r.ok for r in study.values())
+    assert all(a < b for a, b in zip(worst, worst[1:]))
+    r = study[0.1]
+    rows = s45.sample_rows(r)
+    late = r.t[rows] >= 2.0
+    assert s45.alternation_fraction(r.tau[rows, 1][late]) == 1.0
+    assert s45.alternation_fraction(study[0.02].tau[s45.sample_rows(study[0.02]), 1]) < 0.1
+    at_k, between = s45.sampled_and_intersample_error(r, after=2.0)
+    assert between > 5 * at_k
+
+
+def test_linearised_boundary_separates_decay_from_growth():
+    """Just inside T = 2/kv the z = -1 mode decays, just outside it grows (the nonlinear arm)."""
+    inside = s45.run_digital_ct(0.095, t_final=20.0)
+    outside = s45.run_digital_ct(0.105, t_final=20.0)
+    assert inside.ok and inside.max_error(10.0) < 0.002
+    assert not outside.ok and "diverged" in outside.status
+
+
+def test_multirate_inner_loop_costs_accuracy_monotonically():
+    errs = [s45.run_digital_ct(0.005, inner_every=m).max_error(2.0) for m in (1, 5, 20)]
+    assert errs[0] < errs[1] < errs[2] < 0.01
+
+
+def test_plot_sample_period_study_draws_every_run(study):
+    axes = s45.plot_sample_period_study(study)
+    assert axes.shape == (4, 2)
+    e_line = axes[3, 0].get_lines()[1]
+    np.testing.assert_array_equal(e_line.get_ydata(), study[0.1].e[:, 1])
+    assert "N m" in axes[0, 1].get_ylabel() and "rad" in axes[0, 0].get_ylabel()
+
+
+# ---------------------------------------------------------------------------
+# Stability map
+# ---------------------------------------------------------------------------
+def test_stability_map_matches_one_over_omega_n():
+    Ts = np.array([0.02, 0.05, 0.2])
+    w = np.array([2.0, 10.0, 40.0])          # boundaries 500, 100, 25 ms
+    smap = s45.stability_map(Ts, w, t_final=6.0)
+    print(f"3 x 3 map: {smap.seconds:.3f} s")
+    np.testing.assert_allclose(smap.boundary(), 1 / w)
+    expected_diverged = Ts[:, None] > 1 / w[None, :]
+    np.testing.assert_array_equal(smap.diverged, expected_diverged)
+    assert np.all(np.isfinite(smap.worst[~expected_diverged]))
+    assert np.all(np.isposinf(smap.worst[expected_diverged]))      # marked, not a truncated max
+    assert s45.boundary_agreement(smap) == (9, 9)
+
+
+def test_full_stability_map_time_and_agreement():
+    smap = s45.stability_map()
+    print(f"20 x 20 map ({smap.worst.size} runs of {smap.t_final:g} s): {smap.seconds:.2f} s")
+    assert smap.worst.shape == (20, 20)
+    agree, total = s45.boundary_agreement(smap)
+    assert agree == total > 300
+
+
+def test_boundary_agreement_counts_disagreements():
+    Ts = np.array([0.05, 0.15])
+    w = np.array([10.0])                      # boundary 100 ms
+    worst = np.array([[1e-3], [1e-3]])        # the slow one should have diverged
+    smap = s45.StabilityMap(Ts, w, worst, 0.0, 10.0)
+    assert s45.boundary_agreement(smap) == (1, 2)
+    smap.worst[1, 0] = np.inf
+    assert s45.boundary_agreement(smap) == (2, 2)
+
+
+def test_plot_stability_map_marks_diverged_cells():
+    smap = s45.StabilityMap(np.array([0.02, 0.2]), np.array([2.0, 40.0]),
+                            np.array([[1e-3, 1e-5], [1e-2, np.inf]]), 0.0, 10.0)
+    fig, (ax,) = ctlib.plots.new_figure(1, 1)
+    mesh = s45.plot_stability_map(smap, ax, fig)
+    assert mesh.get_array().mask.sum() == 1
+    boundary = ax.get_lines()[0]
+    np.testing.assert_allclose(boundary.get_ydata(), 1000 / boundary.get_xdata())
+
+
+# ---------------------------------------------------------------------------
+# Encoders and velocity estimates
+# ---------------------------------------------------------------------------
+def test_encoder_record_quantises_and_is_reproducible():
+    rec = s45.encoder_record(1024, 0.005)
+    levels = rec.q_measured / rec.step
+    np.testing.assert_allclose(levels, np.round(levels), atol=1e-9)
+    assert np.abs(rec.q_measured - rec.q).max() <= rec.step / 2 + 1e-12
+    noisy = s45.encoder_record(1024, 0.005, noise_counts=2.0)
+    assert np.abs(noisy.q_measured - noisy.q).max() > rec.step
+    np.testing.assert_array_equal(noisy.q_measured, s45.encoder_record(1024, 0.005, 2.0).q_measured)
+    np.testing.assert_allclose(rec.qd, 0.1 * np.pi * np.cos(np.pi * rec.t))
+    with pytest.raises(ValueError, match="whole number"):
+        s45.encoder_record(100.5)
+
+
+def test_velocity_estimates_on_a_fine_encoder():
+    rec = s45.encoder_record(2 ** 24, 0.005)
+    est, info = s45.estimate_velocities(rec, nu=0.1)
+    keep = rec.t >= 0.1
+    # printed filter: 11 % too fast everywhere, so its error is ~ 0.111 |qd|
+    ratio = np.abs(est["filtered"][keep] - rec.qd[keep]).max() / (0.1 * np.pi)
+    assert ratio == pytest.approx(1 / 0.9 - 1, abs=0.01)
+    unit, _ = s45.estimate_velocities(rec, nu=0.1, unit_gain=True)
+    assert info["rms"]["filtered"] > 5 * np.sqrt(np.mean((unit["filtered"][keep] - rec.qd[keep]) ** 2))
+    assert info["dc_gain"] == pytest.approx(1 / 0.9)
+
+
+def test_alpha_beta_beats_the_difference_on_a_coarse_noisy_encoder():
+    rec = s45.encoder_record(1024, 0.005, noise_counts=0.5)
+    est, info = s45.estimate_velocities(rec)
+    assert info["rms"]["alpha-beta"] < 0.2 * info["rms"]["difference"]
+    np.testing.assert_allclose(est["difference"], digital.difference_velocity(rec.q_measured, 0.005))
+    a, b = digital.alpha_beta_from_tracking_index(info["tracking_index"])
+    assert (a, b) == (info["alpha"], info["beta"])
+
+
+def test_derived_velocity_filter_gain_and_lag_match_the_frequency_response():
+    import sympy as sp
+
+    vf = s45.derive_velocity_filter()
+    nu, T, z, s, g = vf["symbols"]
+    assert sp.simplify(vf["gain"] - g / (1 - nu)) == 0
+    assert vf["pole"] == nu and sp.simplify(vf["unit_g"] - (1 - nu)) == 0
+    # numerically: H(e^{jwT}) / (jw) ~ gain * exp(-jw delay) at low frequency
+    nu_v, T_v, w = 0.3, 0.01, 0.5
+    zz = np.exp(1j * w * T_v)
+    H = (1 - 1 / zz) / (T_v * (1 - nu_v / zz))
+    gain = float(vf["gain"].subs({nu: nu_v, g: 1}))
+    delay = float(vf["delay"].subs({nu: nu_v, T: T_v}))
+    assert abs(H / (1j * w)) == pytest.approx(gain, rel=1e-3)
+    assert -np.angle(H / (1j * w)) / w == pytest.approx(delay, rel=1e-3)
+
+
+def test_plot_ramp_estimates_settle_at_the_dc_gains():
+    fig, (ax,) = ctlib.plots.new_figure(1, 1)
+    s45.plot_ramp_estimates(ax, nu=0.5, slope=0.5, n=60)
+    printed, unit = ax.get_lines()[1].get_ydata(), ax.get_lines()[2].get_ydata()
+    assert printed[-1] == pytest.approx(1.0, rel=1e-6) and unit[-1] == pytest.approx(0.5, rel=1e-6)
+
+
+# ---------------------------------------------------------------------------
+# Example 4.5-1b
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("x0", [None, [0.3, -0.2, 0.0, 0.0]])
+def test_uninitialised_first_torque_equals_the_simulator(x0):
+    vf = controllers.VelocityFilter(nu=0.1, initialise=False)
+    res = s45.run_digital_ct(0.005, velocity_filter=vf, t_final=0.1, x0=x0)
+    np.testing.assert_allclose(res.tau[0], s45.uninitialised_first_torque(0.005, x0=x0), rtol=1e-9)
+
+
+@pytest.mark.parametrize("Ts, unit_gain", [(0.005, False), (0.005, True), (0.02, False)])
+def test_qdot_variant_error_formula_matches_simulation(Ts, unit_gain):
+    vf = controllers.VelocityFilter(nu=0.1, error_filter=False, unit_gain=unit_gain)
+    res = s45.run_digital_ct(Ts, velocity_filter=vf, dt=0.005)
+    assert res.max_error(5.0) == pytest.approx(s45.qdot_variant_error(Ts, unit_gain=unit_gain), rel=0.05)
+
+
+def test_two_filters_beat_the_variant():
+    book = s45.run_digital_ct(0.005, velocity_filter=controllers.VelocityFilter(0.1), dt=0.005)
+    variant = s45.run_digital_ct(0.005, velocity_filter=controllers.VelocityFilter(0.1, error_filter=False), dt=0.005)
+    assert variant.max_error(5.0) > 20 * book.max_error(5.0)
+
+
+def test_plot_position_only_overlays_part_a(study):
+    part_b = {0.005: s45.run_digital_ct(0.005, velocity_filter=controllers.VelocityFilter(0.1))}
+    fig, axes = ctlib.plots.new_figure(1, 1)
+    s45.plot_position_only(part_b, study, axes)
+    lines = axes[0].get_lines()
+    assert len(lines) == 3
+    np.testing.assert_array_equal(lines[2].get_ydata(), study[0.005].e[:, 1])
+
+
+# ---------------------------------------------------------------------------
+# Digital PID
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("T, N", [(0.001, 10.0), (0.01, 10.0), (0.05, 3.0), (0.1, 20.0)])
+def test_tustin_comparison_agrees(T, N):
+    cmp = s45.tustin_comparison(100.0, 0.2, 0.2, N, T)
+    assert cmp["max_difference"] < 1e-9
+    num, den = cmp["ours"]
+    assert den[0] == 1.0 and len(num) == len(den) == 3
+
+
+def test_difference_equations_equal_the_transfer_function():
+    e = np.random.default_rng(7).standard_normal(300)
+    y_diff, y_tf = s45.pid_difference_vs_transfer(**s45.OUTER_PID, T=0.01, e=e)
+    np.testing.assert_allclose(y_diff, y_tf, rtol=1e-9, atol=1e-9 * np.abs(y_tf).max())
+
+
+@pytest.mark.parametrize("T", [0.002, 0.02, 0.08])
+def test_blt_frequency_warping(T):
+    """K(e^{jwT}) = K^c(j (2/T) tan(wT/2)): the defining property of the bilinear transform."""
+    w = np.geomspace(0.1, 0.99 * np.pi / T, 50)
+    _, Kz = s45.pid_frequency_response(**s45.OUTER_PID, T=T, omega=w)
+    Kc_warped, _ = s45.pid_frequency_response(**s45.OUTER_PID, T=T, omega=2 / T * np.tan(w * T / 2))
+    np.testing.assert_allclose(Kz, Kc_warped, rtol=1e-9)
+
+
+# ---------------------------------------------------------------------------
+# Anti-windup: Example 4.5-2
+# ---------------------------------------------------------------------------
+def test_derived_difference_equation_is_what_digital_pi_runs():
+    import sympy as sp
+
+    aw = s45.derive_antiwindup_pi()
+    k, T, T_I, alpha, d, z = aw["symbols"]
+    assert aw["delays"]["v"] == aw["delays"]["u"] == 1 and sorted(aw["delays"]["e"]) == [0, 1]
+    assert aw["unsaturated_is_eq3"] and aw["K_z_is_eq1"]
+    assert aw["position_form"]["u[k-1]"] == 0 and aw["velocity_form"]["v[k-1]"] == 0
+    vals = {k: 3.318, T: 0.05, T_I: 1.0, alpha: 0.7}
+    c = {key: float(expr.subs(vals)) for key, expr in aw["difference"].items()}
+    pi = digital.DigitalPI(3.318, 1.0, 0.05, limits=1.5, alpha=0.7)
+    e = np.random.default_rng(3).uniform(-1, 1, 60)
+    v_prev = u_prev = e_prev = 0.0
+    for e_k in e:
+        u = float(pi.update(e_k))
+        v = c["v[k-1]"] * v_prev + c["e[k]"] * e_k + c["e[k-1]"] * e_prev + c["u[k-1]"] * u_prev
+        assert v == pytest.approx(float(pi.v), abs=1e-12)
+        v_prev, u_prev, e_prev = v, min(max(v, -1.5), 1.5), e_k
+        assert u == pytest.approx(u_prev)
+    assert sp.simplify(aw["K_z"] - k * (1 + (T / T_I) / (z - 1))) == 0
+
+
+def test_example_452_cases():
+    cases = s45.example_452_cases()
+    assert cases["limit, α = 1 (no protection)"].overshoot() == pytest.approx(10.8, abs=0.05)
+    assert cases["limit, α = 0.9"].overshoot() == 0.0
+    assert cases["limit, α = 0 (velocity form)"].settling_time() > cases["limit, α = 0.9"].settling_time()
+    assert all(np.abs(r.u).max() <= 1.5 + 1e-12 for label, r in cases.items() if "limit," in label)
+    fig, axes = ctlib.plots.new_figure(2, 1)
+    s45.plot_example_452(cases, axes)
+    assert len(axes[0].get_lines()) == 5          # four cases and the command
+
+
+# ---------------------------------------------------------------------------
+# Anti-windup on the robot
+# ---------------------------------------------------------------------------
+def random_state(rng):
+    return rng.uniform(-1.5, 1.5, 2), rng.uniform(-2, 2, 2), rng.uniform(-5, 5, 2)
+
+
+def test_outer_loop_box_contains_every_feasible_v_and_is_tight(arm):
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q, qd, qdd = random_state(rng)
+        lim = rng.uniform(10, 60, 2)
+        low, high = s45.outer_loop_box(arm, q, qd, qdd, lim)
+        taus = rng.uniform(-1, 1, (200, 2)) * lim
+        vs = np.array([s45.realised_outer_loop(arm, q, qd, qdd, t) for t in taus])
+        assert np.all(vs >= low - 1e-9) and np.all(vs <= high + 1e-9)
+        corners = s45.outer_loop_vertices(arm, q, qd, qdd, lim)
+        np.testing.assert_allclose(corners.min(axis=0), low, atol=1e-9)   # touches each face
+        np.testing.assert_allclose(corners.max(axis=0), high, atol=1e-9)
+
+
+def test_outer_loop_vertices_area_is_det_minv_times_box_area(arm):
+    q, qd, qdd = np.array([0.2, 0.7]), np.array([0.3, -0.4]), np.array([1.0, -2.0])
+    lim = np.array([35.0, 20.0])
+    x, y = s45.outer_loop_vertices(arm, q, qd, qdd, lim).T
+    area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))   # shoelace
+    assert area == pytest.approx(abs(np.linalg.det(np.linalg.inv(arm.M(q)))) * 4 * lim.prod())
+
+
+def test_realised_outer_loop_inverts_computed_torque(arm):
+    rng = np.random.default_rng(5)
+    q, qd, qdd = random_state(rng)
+    v = rng.uniform(-50, 50, 2)
+    tau = arm.M(q) @ (qdd + v) + arm.N(q, qd)
+    np.testing.assert_allclose(s45.realised_outer_loop(arm, q, qd, qdd, tau), v, atol=1e-10)
+    with pytest.raises(ValueError, match="positive"):
+        s45.outer_loop_box(arm, q, qd, qdd, [-1.0, 2.0])
+
+
+@pytest.mark.parametrize("scheme, anti_windup", [("none", False), ("conditional", True)])
+def test_plain_pid_equals_the_compiled_controller(arm, scheme, anti_windup):
+    p = {**s45.ROBOT_WINDUP, "t_final": 0.6}
+    ref = s45.book_reference()
+    plain = s45.PIDComputedTorque(arm, p["kp"], p["kv"], p["ki"], p["Ts"], p["tau_max"], scheme)
+    compiled = controllers.Controller("computed_torque", p["kp"], p["kv"], p["ki"], model=arm,
+                                      digital=True, anti_windup=anti_windup)
+    kw = dict(dt=p["Ts"], Ts=p["Ts"], tau_max=p["tau_max"])
+    a = ctlib.simulate(arm, plain, ref, p["t_final"], **kw)
+    b = ctlib.simulate(arm, compiled, ref, p["t_final"], **kw)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+    np.testing.assert_allclose(a.tau, b.tau, atol=1e-7)
+    again = ctlib.simulate(arm, plain, ref, p["t_final"], **kw)      # the controller resets itself
+    np.testing.assert_allclose(again.q, a.q, atol=1e-12)
+
+
+@pytest.mark.parametrize("scheme", s45.PIDComputedTorque.SCHEMES)
+def test_every_scheme_is_plain_pid_when_nothing_saturates(arm, scheme):
+    p = s45.ROBOT_WINDUP
+    ref = s45.book_reference()
+    ctl = s45.PIDComputedTorque(arm, p["kp"], p["kv"], p["ki"], p["Ts"], 1e6, scheme)
+    a = ctlib.simulate(arm, ctl, ref, 0.3, dt=p["Ts"], Ts=p["Ts"])
+    b = ctlib.simulate(arm, controllers.Controller("computed_torque", p["kp"], p["kv"], p["ki"], model=arm,
+                                                   digital=True), ref, 0.3, dt=p["Ts"], Ts=p["Ts"])
+    np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+
+
+def test_pid_computed_torque_rejects_unknown_scheme(arm):
+    with pytest.raises(ValueError, match="scheme must be one of"):
+        s45.PIDComputedTorque(arm, 1, 1, 1, 0.01, 10.0, "clamp")
+
+
+def test_robot_windup_runs():
+    start = time.perf_counter()
+    runs = s45.robot_windup_runs(("PD only", "none", "conditional", "mapped"))
+    print(f"robot windup runs: {time.perf_counter() - start:.2f} s")
+    assert runs["none"].max_error(1.0) > 1.0
+    assert all(runs[k].max_error(1.0) < 1e-3 for k in ("conditional", "mapped"))
+    assert s45.settling_time(runs["PD only"]) < s45.settling_time(runs["mapped"]) < s45.settling_time(runs["conditional"])
+    assert math.isinf(s45.settling_time(runs["none"]))
+    for r in runs.values():
+        assert np.abs(r.tau).max() <= s45.ROBOT_WINDUP["tau_max"] + 1e-9
+
+
+def test_settling_time_on_a_built_signal():
+    t = np.arange(0, 2.0001, 0.01)
+    res = fake_result(t, np.where(t < 0.5, 0.1, 0.001), None, 0.01)
+    assert s45.settling_time(res) == pytest.approx(0.5)
+    assert s45.settling_time(fake_result(t, np.full(t.size, 0.001), None, 0.01)) == 0.0
+    assert math.isinf(s45.settling_time(fake_result(t, np.full(t.size, 0.1), None, 0.01)))
+
+
+def test_plot_outer_loop_set_realised_point_is_feasible(arm):
+    fig, (ax,) = ctlib.plots.new_figure(1, 1)
+    q = qd = np.zeros(2)
+    qdd = np.array([0.0, -np.pi ** 2 * 0.1])
+    v_real = s45.plot_outer_loop_set(ax, arm, q, qd, qdd, 35.0, np.array([31.0, 250.0]))
+    tau = arm.M(q) @ (qdd + v_real) + arm.N(q, qd)
+    assert np.all(np.abs(tau) <= 35.0 + 1e-9) and np.isclose(np.abs(tau).max(), 35.0)
+
+
+# ---------------------------------------------------------------------------
+# Dashboards: call update as a slider would; assert on lines and text
+# ---------------------------------------------------------------------------
+def test_sampling_dashboard():
+    update, fig = s45.sampling_dashboard()
+    text = timed(update)
+    assert "inside the unit circle" in text and "stable for T < 100 ms" in text
+    ax_e = fig.axes[0]
+    t, e2 = ax_e.get_lines()[1].get_data()
+    assert t[-1] == pytest.approx(10.0) and abs(e2[0] - 0.1) < 1e-12
+    samples = ax_e.get_lines()[3].get_xdata()
+    np.testing.assert_allclose(np.diff(samples), 0.02)
+    text = timed(update, Ts=0.1, omega_n=10.0, inner_every=1)
+    assert "ON the unit circle" in text and "alternates at 100 %" in text
+    text = timed(update, Ts=0.105)
+    assert text.startswith("Ts = 105 ms") and "unstable: diverged at t =" in text
+    text = timed(update, Ts=0.05, omega_n=25.0, inner_every=10)
+    assert "OUTSIDE" in text and "unstable" in text
+    dash = Dashboard(update, fig, **s45.SAMPLING_CONTROLS)
+    assert dash.error is None and "linearised eigenvalues" in dash.text
+
+
+def test_encoder_dashboard():
+    update, fig = s45.encoder_dashboard()
+    text = timed(update)
+    assert "RMS velocity error" in text and "DC gain 1.111" in text
+    ax_v = fig.axes[0]
+    rec = s45.encoder_record(1024, 0.005, 0.0)
+    est, _ = s45.estimate_velocities(rec, 0.1)
+    np.testing.assert_array_equal(ax_v.get_lines()[2].get_ydata(), est["filtered"])
+    text = timed(update, counts_per_rev=65536, noise_counts=1.0, nu=0.5, unit_gain=True, T=0.002)
+    assert "DC gain 1.000" in text
+    assert ax_v.get_lines()[0].get_xdata()[1] == pytest.approx(0.002)
+    dash = Dashboard(update, fig, **s45.encoder_controls())
+    assert dash.error is None
+    dash.refresh(counts_per_rev=4096)
+    assert dash.error is None and "4096 counts/rev" in fig.axes[0].get_title()
+
+
+def test_position_only_dashboard():
+    update, fig = s45.position_only_dashboard()
+    text = timed(update)
+    assert "max |e| for t >= 1 s" in text and "peak |tau| 78.6 N m" in text
+    text = timed(update, initialise=False)
+    assert "peak |tau| 847.4 N m" in text
+    assert "NOT initialised" in fig.axes[0].get_title()
+    text = timed(update, velocity_error="variant")
+    got = float(text.split("t >= 1 s: ")[1].split(" rad")[0])
+    assert got == pytest.approx(0.0061, rel=0.05)
+    text = timed(update, Ts=0.02, nu=0.5, counts_per_rev=256)
+    assert "256 counts/rev" in fig.axes[0].get_title()
+    t, e1 = fig.axes[0].get_lines()[0].get_data()
+    assert t.size == e1.size > 100
+    dash = Dashboard(update, fig, **s45.POSITION_ONLY_CONTROLS)
+    assert dash.error is None
+    dash._call(velocity_error="bogus")
+    assert isinstance(dash.error, ValueError) and "velocity_error" in dash.text
+
+
+def test_bode_dashboard():
+    update, fig = s45.bode_dashboard()
+    text = timed(update)
+    assert "T_Id = 0.4 s" in text and "ν = 0.6000" in text
+    d_mag = fig.axes[0].get_lines()[1]
+    assert d_mag.get_xdata().max() < np.pi / 0.01
+    w = d_mag.get_xdata()[10]
+    _, Kz = s45.pid_frequency_response(**s45.OUTER_PID, T=0.01, omega=[w])
+    assert d_mag.get_ydata()[10] == pytest.approx(20 * np.log10(abs(Kz[0])))
+    text = timed(update, Ts=0.05, N=10.0)
+    assert "ν < 0" in text
+    assert fig.axes[0].get_lines()[2].get_xdata()[0] == pytest.approx(np.pi / 0.05)
+
+
+def test_pi_antiwindup_dashboard():
+    update, fig = s45.pi_antiwindup_dashboard()
+    text = timed(update)
+    assert text.startswith("overshoot 0.00 %") and "2.41 s" in text
+    text = timed(update, alpha=1.0, u_limit=1.5, saturation=True)
+    assert text.startswith("overshoot 10.84 %")
+    u, v = (fig.axes[1].get_lines()[i].get_ydata() for i in (1, 2))   # applied input, controller output
+    assert np.abs(u).max() == pytest.approx(1.5) and v.max() > 2.0    # v winds up beyond the limit
+    text = timed(update, saturation=False)
+    assert text.startswith("overshoot 0.12 %")
+    text = timed(update, u_limit=0.9)
+    assert "cannot be reached" in text
+
+
+def test_robot_windup_dashboard():
+    update, fig = s45.robot_windup_dashboard()
+    text = timed(update)
+    assert "none: does not settle" in text and "conditional: settles" in text
+    e1_none = fig.axes[0].get_lines()[1].get_ydata()
+    assert np.abs(e1_none).max() > 0.4
+    text = timed(update, ki=0.0, tau_max=100.0)
+    assert text.count("settles (|e| < 0.01 rad)") == 3
+    dash = Dashboard(update, fig, **s45.ROBOT_WINDUP_CONTROLS)
+    dash._call(ki=300000.0, tau_max=35.0)
+    assert "unstable even without limits: k_i = 300000 >= k_p k_v = 250000" in dash.text
+    assert fig.axes[0].title.get_color() == "tab:red"
+    dash.refresh(ki=20000.0)                           # a good value clears the warning
+    assert dash.error is None and fig.axes[0].title.get_color() == "black"
+
+
+# ---------------------------------------------------------------------------
+# Exercises
+# ---------------------------------------------------------------------------
+def test_checks_are_found_by_ctlib_exercises():
+    for n in range(1, 5):
+        assert getattr(ctlib.exercises, f"check_4_5_{n}") is getattr(s45, f"check_4_5_{n}")
+
+
+@pytest.mark.parametrize("check", [s45.check_4_5_1, s45.check_4_5_2, s45.check_4_5_3, s45.check_4_5_4])
+def test_placeholders_are_not_done(check, capsys):
+    assert check() is False
+    assert "not done yet" in capsys.readouterr().out
+
+
+def problem_451_answers(arm, period=1.0):
+    p = s45.PROBLEM_4_5_1
+    ref = s45.book_reference(period=period)
+
+    def run(vf):
+        ctl = controllers.digital_computed_torque(arm, 100.0, 20.0, velocity_filter=vf)
+        return ctlib.simulate(arm, ctl, ref, p["t_final"], dt=p["dt"], Ts=p["Ts"])
+
+    res = run(controllers.VelocityFilter(0.1))
+    return (res, arm.fk(res.q), run(controllers.VelocityFilter(0.1, initialise=False)).peak_torque(),
+            run(controllers.VelocityFilter(0.1, error_filter=False)).max_error(2.0))
+
+
+def test_check_4_5_1(arm, capsys):
+    res, xy, peak, var = problem_451_answers(arm)
+    assert s45.check_4_5_1(res, xy, peak, var)
+    wrong, wrong_xy, _, _ = problem_451_answers(arm, period=2.0)
+    assert not s45.check_4_5_1(wrong, wrong_xy, peak, var)
+    out = capsys.readouterr().out
+    assert "desired path should be 0.1 sin(2 pi t / 1 s)" in out
+    assert not s45.check_4_5_1(res, xy[:, ::-1], 2 * peak, None)
+    out = capsys.readouterr().out
+    assert "does not match the forward kinematics" in out and "expected a peak |tau|" in out
+    assert "not done yet: replace the placeholder (None) by the error of part (c)" in out
+
+
+def test_check_4_5_2(capsys):
+    right = {10: 0.01, 25: 0.005, 50: 0.002}
+    predicted = {w: s45._pd_gravity_prediction(w) for w in (10.0, 25.0, 50.0)}
+    assert predicted[10.0] == pytest.approx((3 - np.sqrt(8)) / 10, rel=1e-9)    # 2 mu_min / kv
+    assert s45.check_4_5_2(right, predicted)
+    assert not s45.check_4_5_2({**right, 50: 0.005}, {w: 1 / w for w in (10, 25, 50)})
+    out = capsys.readouterr().out
+    assert "ωn = 50: expected 2 ms, got 0.005" in out and "largest eigenvalue of M^-1" in out
+
+
+def test_check_4_5_3(capsys):
+    def right(arm, q, qd, q_k, qd_k, qdd_d, qdd_d_k, tau_d):
+        M = arm.M(q)
+        Delta = np.linalg.solve(M, M - arm.M(q_k))
+        d = (np.linalg.solve(M, tau_d + arm.N(q, qd) - arm.N(q_k, qd_k)) + Delta @ qdd_d_k
+             + qdd_d - qdd_d_k)
+        return Delta, d
+
+    def book_d(arm, q, qd, q_k, qd_k, qdd_d, qdd_d_k, tau_d):       # misses qdd_d - qdd_d_k
+        Delta, d = right(arm, q, qd, q_k, qd_k, qdd_d, qdd_d_k, tau_d)
+        return Delta, d - (qdd_d - qdd_d_k)
+
+    def wrong_sign(arm, *args):
+        Delta, d = right(arm, *args)
+        return -Delta, d
+
+    def broken(*args):
+        raise RuntimeError("oops")
+
+    assert s45.check_4_5_3(right)
+    capsys.readouterr()
+    assert not s45.check_4_5_3(book_d)
+    assert "differs from -(I - Delta) s_k + d" in capsys.readouterr().out
+    assert not s45.check_4_5_3(wrong_sign)
+    assert "Delta is off" in capsys.readouterr().out
+    assert not s45.check_4_5_3(broken)
+    assert "raised RuntimeError: oops" in capsys.readouterr().out
+
+
+def test_check_4_5_4(arm, capsys):
+    def right(model, q, qd, qdd_d, tau_max):
+        Minv = np.linalg.inv(model.M(q))
+        c = -Minv @ model.N(q, qd) - qdd_d
+        h = np.abs(Minv) @ np.broadcast_to(tau_max, (2,))
+        return c - h, c + h
+
+    def no_abs(model, q, qd, qdd_d, tau_max):
+        Minv = np.linalg.inv(model.M(q))
+        c = -Minv @ model.N(q, qd) - qdd_d
+        h = np.abs(Minv @ np.broadcast_to(tau_max, (2,)))
+        return c - h, c + h
+
+    p = s45.ROBOT_WINDUP
+    ctl = s45.PIDComputedTorque(arm, p["kp"], p["kv"], p["ki"], p["Ts"], p["tau_max"], "mapped", box=right)
+    res = ctlib.simulate(arm, ctl, s45.book_reference(), p["t_final"], dt=p["Ts"], Ts=p["Ts"],
+                         tau_max=p["tau_max"])
+    assert s45.check_4_5_4(right, res.max_error(0.5))
+    capsys.readouterr()
+    assert not s45.check_4_5_4(no_abs, 2 * res.max_error(0.5))
+    out = capsys.readouterr().out
+    assert "differ from the bounding box" in out and "expected max |e| after 0.5 s" in out
