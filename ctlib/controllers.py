@@ -237,18 +237,21 @@ def zero_torque():
     return Controller("independent_joint", 0.0, 0.0, name="zero torque")
 
 
-def digital_computed_torque(model, kp, kv, velocity_filter=None, ki=0.0, inner_every=1):
+def digital_computed_torque(model, kp, kv, velocity_filter=None, ki=0.0, inner_every=1,
+                            anti_windup=False):
     """Digital PD computed torque (4.5.3), run every ``Ts`` by :func:`ctlib.simulate`.
 
     ``tau_k = M(q_k)(qdd_d_k + Kv e'_k + Kp e_k) + N(q_k, v_k)`` held
     constant over each sample period (zero-order hold).  ``v_k`` is the
     measured velocity, or its estimate when ``velocity_filter`` is given
     (Example 4.5-1b); the estimate also feeds N.  ``inner_every > 1``
-    updates M and N only every that many samples (multirate).
+    updates M and N only every that many samples (multirate).  The
+    integrator (``ki``) is eps_k = eps_{k-1} + Ts e_k; ``anti_windup`` stops
+    it for a joint whose torque is saturated.
     """
     return Controller("computed_torque", kp, kv, ki, model=model, digital=True,
                       velocity_filter=velocity_filter, inner_every=int(inner_every),
-                      name="digital computed torque")
+                      anti_windup=anti_windup, name="digital computed torque")
 
 
 # --------------------------------------------------------------------------

@@ -219,7 +219,10 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
         The plant.  The controller's model may be another arm (mismatch).
     controller : Controller or callable
         A controller of :mod:`ctlib.controllers`, or ``tau = f(t, q, qd, ref)``
-        where ``ref`` is a :class:`Reference`.
+        where ``ref`` is a :class:`Reference`.  A plain function is called at
+        every Runge-Kutta stage in continuous control (so it should keep no
+        state), and exactly once per sample when ``Ts`` is given (so a
+        digital controller written as a function may keep its own memory).
     reference : path or None
         ``reference(t) -> (q_d, qd_d, qdd_d)`` (see :mod:`ctlib.paths`);
         None means regulation to zero.
