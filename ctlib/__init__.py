@@ -17,8 +17,8 @@ __version__ = "0.1.0"
 #: True when the course runs as a test; use it only to shorten long runs.
 RUNNING_AS_TEST = os.environ.get("CTLIB_TEST", "") not in ("", "0")
 
-from . import arms, controllers, dashboards, digital, exercises, kinematics, paths, plots  # noqa: E402
+from . import arms, cartesian, controllers, dashboards, digital, exercises, kinematics, paths, plots  # noqa: E402,E501
 from .simulate import SimulationResult, simulate, simulate_many  # noqa: E402
 
-__all__ = ["arms", "controllers", "dashboards", "digital", "exercises", "kinematics", "paths",
+__all__ = ["arms", "cartesian", "controllers", "dashboards", "digital", "exercises", "kinematics", "paths",
            "plots", "simulate", "simulate_many", "SimulationResult", "RUNNING_AS_TEST"]
