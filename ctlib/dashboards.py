@@ -20,11 +20,16 @@ the duration of every call in seconds.
 
 Figures are :class:`matplotlib.figure.Figure` objects made without pyplot
 (:func:`ctlib.plots.new_figure`), so the notebook shows each only through
-its dashboard, redrawn in place.
+its dashboard, redrawn in place.  Drawing the PNG costs more than the
+simulation (about 0.1-0.3 s against 10 ms), so the dashboard renders it
+itself: without the inline backend's tight bounding box (a second drawing
+pass), and with the layout computed at the first drawing and then kept.
+``dash.render_times`` holds those durations.
 """
 from __future__ import annotations
 
 import html
+import io
 import time
 
 __all__ = ["Dashboard", "control"]
@@ -74,6 +79,7 @@ class Dashboard:
         self.fig = fig
         self.controls = {name: control(spec, name) for name, spec in controls.items()}
         self.times = []
+        self.render_times = []
         self.text = ""
         self.error = None
         self._widget = None
@@ -103,17 +109,27 @@ class Dashboard:
         return self.text
 
     # ------------------------------------------------------------ display
+    def render(self):
+        """The figure as PNG bytes (layout frozen after the first call)."""
+        start = time.perf_counter()
+        buf = io.BytesIO()
+        self.fig.savefig(buf, format="png")
+        if self.fig.get_layout_engine() is not None:
+            self.fig.set_layout_engine("none")       # keep the positions just computed
+        self.render_times.append(time.perf_counter() - start)
+        return buf.getvalue()
+
     def widget(self):
         """The ipywidgets box: controls, figure and text."""
         if self._widget is None:
             import ipywidgets as w
-            from IPython.display import display
+            from IPython.display import Image, display
 
             status = w.HTML()
 
             def show(**params):
                 status.value = "<pre>" + html.escape(self._call(**params)) + "</pre>"
-                display(self.fig)
+                display(Image(data=self.render(), format="png"))
 
             out = w.interactive_output(show, self.controls)
             self._widget = w.VBox([w.VBox(list(self.controls.values())), out, status])

@@ -30,6 +30,8 @@ def test_dashboard_calls_update_once_and_catches_errors():
     assert len(dash.times) == 3 and all(t >= 0 for t in dash.times)
     widget = dash.widget()
     assert len(widget.children) == 3
+    png = dash.render()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(dash.render_times) >= 1
     with pytest.raises(TypeError, match="cannot make a control"):
         dashboards.control(object(), "x")
 
