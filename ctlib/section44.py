@@ -81,9 +81,16 @@ def example_arm(**params):
     return _ARM_CACHE["base"].with_params(**params) if params else _ARM_CACHE["base"]
 
 
+_REFERENCE = paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])
+
+
 def example_reference():
-    """theta_1d = 0.1 sin(2 pi t / 2), theta_2d = 0.1 cos(2 pi t / 2): Example 4.4-1, eq. (5)."""
-    return paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])
+    """theta_1d = 0.1 sin(2 pi t / 2), theta_2d = 0.1 cos(2 pi t / 2): Example 4.4-1, eq. (5).
+
+    Always the same (immutable) path object, so :func:`ctlib.simulate` can
+    reuse its table of reference values from one dashboard update to the next.
+    """
+    return _REFERENCE
 
 
 # ==========================================================================
