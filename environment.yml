@@ -22,6 +22,8 @@ dependencies:
   - nbformat>=5.9
   - pyyaml>=6.0
   - tomli>=1.1  # only needed on Python 3.10
+  - playwright>=1.40  # browser tests: drives the system's Chromium (apt-get install chromium)
+  - voila>=0.5
   # lab extra
   - jupyterlab>=4.0
   - pip

@@ -75,7 +75,10 @@ def rows_warm():
         return ctlib.simulate_many(jobs)
     rows.append(("400 digital runs (20 x 20 Ts, omega_n), 10 s each", median_time(sweep, 3), 2.0))
 
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     fig, axes = ctlib.plots.plot_response(ctlib.simulate(arm, ct, ref, 10.0))
+    FigureCanvasAgg(fig)    # a Figure made without pyplot has a canvas whose draw() does nothing
 
     def update():
         res = ctlib.simulate(arm, ct, ref, 10.0)

@@ -1,0 +1,529 @@
+"""Drive a notebook's dashboards in a real browser, as a student does, and report problems.
+
+The functions here take a Playwright ``page`` showing a notebook (JupyterLab or Voila) and
+return what they found; the tests decide what fails.  Nothing here is specific to one
+notebook: a *dashboard* is any widget output that holds a slider or a dropdown and an
+``interactive_output`` figure (``.widget-output img``); see :func:`find_dashboards`.
+
+Rules (each one is a problem reported, i.e. a failing test):
+
+* an error output anywhere (``application/vnd.jupyter.error``), a traceback printed to
+  stderr or stdout, an exception line (``SomeError: ...``) on stderr, or a widget that shows
+  "Error displaying widget" - a warning on stderr (``UserWarning: ...``) is not a problem;
+* a cell that did not run (Run All stopped early, or a kernel that died);
+* a widget output that does not render within the bound;
+* a dashboard whose figure does not change within the bound after a slider move, whose
+  status text shows a caught exception (``⚠ ...``, see ``ctlib.dashboards.Dashboard``), or
+  whose status text never changes (the new value did not reach the kernel).
+"""
+from __future__ import annotations
+
+import os
+import re
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+NOTEBOOK_DIR = ROOT / "notebooks"
+
+#: Results of the notebook tests, for the table printed at the end of the session.
+RESULTS: list = []
+REPORT_DIR: list = []  # [Path] of the session's report folder, once made
+
+
+def notebooks():
+    """Every notebook of notebooks/ (new ones join without edits)."""
+    return sorted(p.relative_to(NOTEBOOK_DIR).as_posix() for p in NOTEBOOK_DIR.rglob("*.ipynb")
+                  if ".ipynb_checkpoints" not in p.parts)
+
+
+def env_float(name, default):
+    try:
+        return float(os.environ.get(name, default))
+    except ValueError:
+        return default
+
+
+#: Bound for a widget to render and for a figure to change after a move (s).
+BOUND_S = env_float("CTLIB_BROWSER_BOUND", 10.0)
+#: Bound for Run All of one notebook (s); numba compiles on a machine's first run.
+RUN_TIMEOUT_S = env_float("CTLIB_BROWSER_RUN_TIMEOUT", 900.0)
+
+
+
+
+def write_report():
+    if not REPORT_DIR:
+        return None
+    path = REPORT_DIR[0] / "latency.md"
+    path.write_text("# Slider input → changed figure\n\n" + latency_table(RESULTS),
+                    encoding="utf-8")
+    return path
+
+
+#: Data attribute the harness puts on each dashboard's root element (1, 2, ...).
+DASH_ATTR = "data-ctlib-dashboard"
+
+#: JavaScript helpers installed once per page (idempotent).
+_JS_HELPERS = r"""
+() => {
+  if (window.__ctlibHelpers) return;
+  const OUT = '.jp-OutputArea-output';
+  const CONTROL = '.widget-slider, .widget-hslider, .widget-dropdown';
+  const FIGURE = '.widget-output img';
+  const isDashboard = (el) => !!(el.querySelector(CONTROL) && el.querySelector('.widget-output'));
+  const text = (el) => (el.innerText || el.textContent || '');
+  const first = (s, n) => s.trim().split('\n').slice(0, n).join(' | ').slice(0, 400);
+  const EXC_LINE = /^\s*[A-Za-z_][\w.]*(Error|Exception|Interrupt|Exit): /m;
+  const TRACEBACK = 'Traceback (most recent call last)';
+  const EXC_ONE = /^\s*[A-Za-z_][\w.]*(Error|Exception|Interrupt|Exit): /;
+  // 'RuntimeError: message (Cell In[3], line 2)': the exception line and where it came from.
+  const summary = (t) => {
+    const lines = t.split('\n');
+    const exc = lines.filter(l => EXC_ONE.test(l));
+    const where = lines.find(l => /^(Cell In\[|File |Input In)/.test(l.trim()));
+    return (exc.length ? exc[exc.length - 1].trim() : first(t, 3)).slice(0, 300)
+      + (where ? ' (' + where.trim().slice(0, 120) + ')' : '');
+  };
+  const WIDGET_BROKEN = /Error displaying widget|Error rendering output item|Could not render content|Failed to (create|load) (view|model)|Could not create a (model|view)/;
+  window.__ctlibHelpers = {
+    // Dashboard roots in page order; when dashboards nest, the innermost ones count.
+    dashboards() {
+      const all = [...document.querySelectorAll(OUT)].filter(isDashboard);
+      return all.filter(el => !all.some(o => o !== el && el.contains(o)));
+    },
+    tag() {
+      const roots = this.dashboards();
+      document.querySelectorAll('[data-ctlib-dashboard]').forEach(e => e.removeAttribute('data-ctlib-dashboard'));
+      roots.forEach((el, i) => el.setAttribute('data-ctlib-dashboard', String(i + 1)));
+      return roots.length;
+    },
+    root(i) { return document.querySelector(`[data-ctlib-dashboard="${i}"]`); },
+    figure(i) { const r = this.root(i); const img = r && r.querySelector(FIGURE); return img ? img.src : null; },
+    // The dashboard's text (ctlib: the HTML status under the figure) and printed text
+    // outputs of its Output widget; not the controls, whose readouts always change.
+    status(i) {
+      const r = this.root(i); if (!r) return null;
+      const parts = [...r.querySelectorAll('.widget-html, .widget-output ' + OUT)]
+        .filter(e => !e.querySelector('img') && !e.closest('.widget-slider, .widget-hslider, .widget-dropdown'))
+        .map(text);
+      return parts.join('\n').trim();
+    },
+    errorsIn(scope) {
+      const found = [];
+      for (const el of scope.querySelectorAll('[data-mime-type="application/vnd.jupyter.error"]'))
+        found.push('error output: ' + summary(text(el)));
+      for (const el of scope.querySelectorAll('[data-mime-type="application/vnd.jupyter.stderr"]')) {
+        const t = text(el);
+        if (t.includes(TRACEBACK) || EXC_LINE.test(t)) found.push('traceback on stderr: ' + summary(t));
+      }
+      for (const el of scope.querySelectorAll('[data-mime-type="application/vnd.jupyter.stdout"]')) {
+        const t = text(el);
+        if (t.includes(TRACEBACK)) found.push('traceback on stdout: ' + summary(t));
+      }
+      for (const el of scope.querySelectorAll(OUT)) {
+        const t = text(el);
+        if ((WIDGET_BROKEN.test(t) || el.querySelector('.jupyter-widgets-error-widget')) && !el.querySelector(OUT))
+          found.push('widget failed: ' + first(t, 3));
+      }
+      return [...new Set(found)];
+    },
+    // Widget outputs not (yet) rendered. Lab's mime renderers mark their node with
+    // data-mime-type; the ipywidgets renderer (a Panel) does not: it is empty until the
+    // view exists, and holds .jupyter-widgets-error-widget when the view failed.
+    unrendered() {
+      const bad = [];
+      const outs = [...document.querySelectorAll(`${OUT}:not([data-mime-type])`)].filter(el => !el.querySelector(OUT));
+      outs.forEach((el, k) => {
+        const empty = !el.querySelector('.jupyter-widgets');
+        const broken = WIDGET_BROKEN.test(text(el)) || !!el.querySelector('.jupyter-widgets-error-widget');
+        if (empty || broken) {
+          const cell = el.closest('.jp-Cell');
+          const editor = cell && cell.querySelector('.jp-InputArea-editor');
+          const src = editor ? first(text(editor), 1) : '';
+          bad.push(`widget output (cell: ${src.slice(0, 80) || '?'})`
+                   + (broken ? ' failed (' + first(text(el), 2) + ') and' : ''));
+        }
+      });
+      return bad;
+    },
+    // Dashboards whose Output widget has no figure yet.
+    withoutFigure() {
+      return this.dashboards().map((el, i) => [i + 1, !!el.querySelector(FIGURE)]).filter(x => !x[1]).map(x => x[0]);
+    },
+    labels(i) {
+      const r = this.root(i);
+      return [...r.querySelectorAll('.widget-slider, .widget-hslider, .widget-dropdown')].map(c => {
+        const l = c.querySelector('.widget-label');
+        return { kind: c.matches('.widget-dropdown') ? 'dropdown' : 'slider', label: l ? l.textContent.trim() : '' };
+      });
+    },
+    // Arm the latency probe: input time (keydown/change, capture phase) and the time the
+    // figure's image bytes first differ (a MutationObserver re-reads the <img> each time).
+    arm(i) {
+      const r = this.root(i);
+      const before = this.figure(i);
+      const probe = { before, tInput: null, tChanged: null, error: null };
+      const onInput = () => { if (probe.tInput === null) probe.tInput = performance.now(); };
+      document.addEventListener('keydown', onInput, true);
+      document.addEventListener('change', onInput, true);
+      const check = () => {
+        const now = this.figure(i);
+        if (probe.tChanged === null && now !== null && now !== before) probe.tChanged = performance.now();
+        if (probe.error === null) { const e = this.errorsIn(this.root(i) || document); if (e.length) probe.error = e.join('; '); }
+      };
+      const obs = new MutationObserver(check);
+      obs.observe(r, { subtree: true, childList: true, attributes: true, attributeFilter: ['src'], characterData: true });
+      probe.disarm = () => { obs.disconnect(); document.removeEventListener('keydown', onInput, true);
+                             document.removeEventListener('change', onInput, true); };
+      probe.check = check;
+      window.__ctlibProbe = probe;
+      return before !== null;
+    },
+    // Lab: execution state of the code cells, '[n]' / '[*]' / '[ ]' (from the cell models when
+    // the app is exposed: a cell with a hidden input shows an empty placeholder prompt).
+    cells() {
+      const panel = window.jupyterapp && window.jupyterapp.shell.currentWidget;
+      const cells = panel && panel.content && panel.content.widgets;
+      if (cells) {
+        return cells.filter(c => c.model.type === 'code').map(c => {
+          const m = c.model;
+          if (!m.sharedModel.getSource().trim()) return '[-]';  // empty: never run
+          if (m.executionState === 'running') return '[*]';
+          return m.executionCount !== null && m.executionCount !== undefined ? `[${m.executionCount}]` : '[ ]';
+        });
+      }
+      return [...document.querySelectorAll('.jp-Notebook .jp-CodeCell')].map(c => {
+        const p = c.querySelector('.jp-InputPrompt');
+        return (p ? p.textContent : '').replace(/\s+/g, '');
+      });
+    },
+    kernelStatus() {
+      const items = [...document.querySelectorAll('#jp-main-statusbar .jp-StatusBar-TextItem')].map(e => e.textContent.trim());
+      return items.find(t => /\|\s*\S+/.test(t) && /(Idle|Busy|Kernel|Starting|Restarting|Dead|Unknown|Connecting|Initializing)/.test(t)) || '';
+    },
+  };
+}
+"""
+
+
+@dataclass
+class DashboardResult:
+    notebook: str
+    frontend: str
+    index: int
+    label: str
+    page_ms: list = field(default_factory=list)   # keydown -> MutationObserver saw new image
+    wall_ms: list = field(default_factory=list)   # Python: press -> wait_for_function returned
+    statuses: list = field(default_factory=list)
+    problems: list = field(default_factory=list)
+    screenshot: Path | None = None
+
+    def summary(self):
+        def stat(xs, f):
+            return f"{f(xs):.0f}" if xs else "-"
+        return {
+            "median_page": stat(self.page_ms, statistics.median), "max_page": stat(self.page_ms, max),
+            "median_wall": stat(self.wall_ms, statistics.median), "max_wall": stat(self.wall_ms, max),
+        }
+
+
+@dataclass
+class NotebookResult:
+    notebook: str
+    frontend: str
+    problems: list = field(default_factory=list)
+    dashboards: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+
+    def all_problems(self):
+        out = [f"{self.notebook} ({self.frontend}): {p}" for p in self.problems]
+        for d in self.dashboards:
+            out += [f"{self.notebook} ({self.frontend}) dashboard {d.index} [{d.label}]: {p}"
+                    for p in d.problems]
+        return out
+
+
+def install_helpers(page):
+    page.evaluate(_JS_HELPERS)
+
+
+def _js(page, expr, *args):
+    install_helpers(page)
+    return page.evaluate(expr, *args) if args else page.evaluate(expr)
+
+
+# ---------------------------------------------------------------------------- JupyterLab
+PROMPT_DONE = re.compile(r"^\[\d+\]:?$")
+PROMPT_QUEUED = re.compile(r"^\[\*\]:?$")
+
+
+def wait_kernel_idle(page, timeout_s):
+    """Wait until the status bar says `... | Idle` for a real kernel (not `No Kernel`)."""
+    deadline = time.monotonic() + timeout_s
+    last = ""
+    while time.monotonic() < deadline:
+        last = _js(page, "() => window.__ctlibHelpers.kernelStatus()")
+        if re.search(r"\|\s*Idle\s*$", last) and not last.startswith("No Kernel"):
+            return None
+        _accept_kernel_dialog(page)
+        page.wait_for_timeout(100)
+    return f"kernel not idle after {timeout_s:.0f} s (status bar: {last!r})"
+
+
+def _accept_kernel_dialog(page):
+    """A 'Select Kernel' dialog (notebook without a known kernelspec): take the default."""
+    dialog = page.locator(".jp-Dialog")
+    if dialog.count() and "kernel" in dialog.first.inner_text().lower():
+        page.locator(".jp-Dialog .jp-mod-accept").first.click()
+
+
+def open_in_lab(page, base_url, token, relpath, timeout_s=120):
+    page.goto(f"{base_url}/lab/tree/{relpath}?reset&token={token}")
+    page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=timeout_s * 1000)
+    return wait_kernel_idle(page, timeout_s)
+
+
+def _click_run_all(page):
+    page.locator('.lm-MenuBar-itemLabel:text-is("Run")').click()
+    page.locator('.lm-Menu-itemLabel:text-is("Run All Cells")').click()
+
+
+def run_all_in_lab(page, timeout_s):
+    """Run All Cells and wait for every non-empty code cell to be executed.
+
+    Returns a list of problems (a cell not run, a dead kernel, a time-out).
+    """
+    for attempt in range(3):
+        _click_run_all(page)
+        try:  # started: a prompt shows [*] or [n] (pitfall: Run All before the kernel is up)
+            page.wait_for_function(
+                "() => window.__ctlibHelpers.cells().some(p => /^\\[(\\*|\\d+)\\]/.test(p))",
+                timeout=5000)
+            break
+        except Exception:
+            if attempt == 2:
+                return ["Run All Cells did not start execution (3 attempts)"]
+    deadline = time.monotonic() + timeout_s
+    stuck_since = None
+    while True:
+        prompts = _js(page, "() => window.__ctlibHelpers.cells()")
+        status = _js(page, "() => window.__ctlibHelpers.kernelStatus()")
+        todo = [i for i, p in enumerate(prompts) if p != "[-]" and not PROMPT_DONE.match(p)]
+        idle = bool(re.search(r"\|\s*Idle\s*$", status))
+        if re.search(r"Dead|Restarting|No Kernel", status):
+            return [f"kernel lost while running (status bar: {status!r})"]
+        if not todo and idle:
+            return []
+        queued = any(PROMPT_QUEUED.match(p) for p in prompts)
+        if idle and not queued and todo:  # Run All stopped (an error aborts the rest)
+            stuck_since = stuck_since or time.monotonic()
+            if time.monotonic() - stuck_since > 2.0:
+                return [f"execution stopped: code cell {todo[0] + 1} and {len(todo) - 1} more "
+                        "were not run (an earlier cell failed?)"]
+        else:
+            stuck_since = None
+        if time.monotonic() > deadline:
+            return [f"cells still running after {timeout_s:.0f} s: code cells "
+                    f"{[i + 1 for i in todo][:10]} not done (status bar: {status!r})"]
+        page.wait_for_timeout(250)
+
+
+# ---------------------------------------------------------------------------- Voila
+def open_in_voila(page, base_url, token, relpath, timeout_s):
+    """Voila runs all cells itself, then shows them (window.voila_finish)."""
+    page.goto(f"{base_url}/voila/render/{relpath}?token={token}", timeout=timeout_s * 1000)
+    try:
+        page.wait_for_function(
+            "() => { const r = document.getElementById('rendered_cells');"
+            " const l = document.getElementById('loading');"
+            " return r && getComputedStyle(r).display !== 'none' && (!l || getComputedStyle(l).display === 'none'); }",
+            timeout=timeout_s * 1000)
+    except Exception:
+        return [f"Voila did not finish rendering within {timeout_s:.0f} s"]
+    return []
+
+
+# ---------------------------------------------------------------------------- checks
+def error_outputs(page):
+    return _js(page, "() => window.__ctlibHelpers.errorsIn(document)")
+
+
+def wait_widgets_rendered(page, bound_s):
+    """Every widget output renders and every dashboard shows its figure, within the bound."""
+    deadline = time.monotonic() + bound_s
+    while True:
+        bad = _js(page, "() => window.__ctlibHelpers.unrendered()")
+        nofig = _js(page, "() => window.__ctlibHelpers.withoutFigure()")
+        if not bad and not nofig:
+            return []
+        if time.monotonic() > deadline:
+            return ([f"{b} never rendered within {bound_s:.0f} s" for b in bad]
+                    + [f"dashboard {i} (widget output with controls and an interactive output) "
+                       f"shows no figure within {bound_s:.0f} s" for i in nofig])
+        page.wait_for_timeout(200)
+
+
+def find_dashboards(page):
+    """Tag every dashboard root with data-ctlib-dashboard=1..n; return n."""
+    return _js(page, "() => window.__ctlibHelpers.tag()")
+
+
+def _status(page, i):
+    return _js(page, "(i) => window.__ctlibHelpers.status(i)", i)
+
+
+def _value(root, control):
+    """The control's value as shown: the slider's readout (aria-valuenow is rounded to one
+    decimal: 0.04 shows as "0.0") and aria-valuenow; a dropdown's selected index."""
+    if control["kind"] == "slider":
+        slider = root.locator(".widget-slider, .widget-hslider").nth(control["nth"])
+        readout = slider.locator(".widget-readout")
+        shown = readout.first.inner_text() if readout.count() else ""
+        return shown, slider.locator(".noUi-handle").first.get_attribute("aria-valuenow")
+    return root.locator(".widget-dropdown select").nth(control["nth"]).evaluate("s => s.selectedIndex")
+
+
+def _move(root, control):
+    """One step of a control: ArrowRight/Left on a slider handle, next option of a dropdown."""
+    before = _value(root, control)
+    if control["kind"] == "slider":
+        slider = root.locator(".widget-slider, .widget-hslider").nth(control["nth"])
+        handle = slider.locator(".noUi-handle").first
+        now, lo, hi = (float(handle.get_attribute(a)) for a in
+                       ("aria-valuenow", "aria-valuemin", "aria-valuemax"))
+        handle.press("ArrowRight" if now <= (lo + hi) / 2 else "ArrowLeft")
+        return before
+    select = root.locator(".widget-dropdown select").nth(control["nth"])
+    n_options = select.locator("option").count()
+    select.select_option(index=(before + 1) % n_options)
+    return before
+
+
+def _one_move(page, i, root, control, bound_s, result):
+    """Move once and wait for a new figure; returns (ok, status_changed)."""
+    status_before = _status(page, i)
+    _js(page, "(i) => window.__ctlibHelpers.arm(i)", i)
+    t0 = time.perf_counter()
+    before_value = _move(root, control)
+    outcome = None
+    try:
+        outcome = page.wait_for_function(
+            "() => { const p = window.__ctlibProbe; p.check();"
+            " return p.tChanged !== null ? 'changed' : (p.error !== null ? 'error' : false); }",
+            timeout=bound_s * 1000, polling="raf").json_value()
+    except Exception:
+        outcome = "timeout"
+    wall = (time.perf_counter() - t0) * 1000
+    probe = page.evaluate("() => { const p = window.__ctlibProbe; p.disarm();"
+                          " return {tInput: p.tInput, tChanged: p.tChanged, error: p.error}; }")
+    if _value(root, control) == before_value:
+        result.problems.append(f"{control['kind']} {control['label']!r} did not move "
+                               "(keyboard/selection had no effect)")
+        return False, False
+    if outcome == "error":
+        result.problems.append(f"error after moving {control['label']!r}: {probe['error']}")
+        return False, False
+    if outcome != "changed":
+        result.problems.append(f"figure did not change within {bound_s:g} s after moving "
+                               f"{control['label']!r}")
+        return False, False
+    result.wall_ms.append(wall)
+    if probe["tInput"] is not None:
+        result.page_ms.append(probe["tChanged"] - probe["tInput"])
+    # the status is sent before the figure (ctlib's Dashboard); allow a moment anyway
+    try:
+        page.wait_for_function("([i, s]) => window.__ctlibHelpers.status(i) !== s",
+                               arg=[i, status_before], timeout=1000)
+    except Exception:
+        pass
+    status = _status(page, i)
+    result.statuses.append(status)
+    if "⚠" in (status or ""):
+        result.problems.append(f"status shows a caught error after moving {control['label']!r}: "
+                               f"{status[:200]!r}")
+        return False, status != status_before
+    return True, status != status_before
+
+
+def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, screenshot=None):
+    """Move the first control of dashboard ``i`` ``moves`` times; check figure and status."""
+    root = page.locator(f'[{DASH_ATTR}="{i}"]')
+    labels = _js(page, "(i) => window.__ctlibHelpers.labels(i)", i)
+    controls, counts = [], {"slider": 0, "dropdown": 0}
+    for c in labels:
+        controls.append({**c, "nth": counts[c["kind"]], "label": c["label"] or f"{c['kind']} {counts[c['kind']] + 1}"})
+        counts[c["kind"]] += 1
+    sliders = [c for c in controls if c["kind"] == "slider"]
+    main = (sliders or controls)[0]
+    result = DashboardResult(notebook, frontend, i, main["label"])
+    status0 = _status(page, i)
+    result.statuses.append(status0)
+    if "⚠" in (status0 or ""):
+        result.problems.append(f"status shows a caught error with the default values: {status0[:200]!r}")
+    root.scroll_into_view_if_needed()
+    if screenshot is not None:
+        root.screenshot(path=str(screenshot))
+        result.screenshot = screenshot
+    changed_any = False
+    for _ in range(moves):
+        ok, changed = _one_move(page, i, root, main, bound_s, result)
+        changed_any |= changed
+        if not ok:
+            return result
+    for other in controls:  # the first control may not show in the text: try the others
+        if changed_any:
+            break
+        if other is main:
+            continue
+        ok, changed = _one_move(page, i, root, other, bound_s, result)
+        changed_any |= changed
+        if not ok:
+            return result
+    if not changed_any:
+        result.problems.append("the status text never changed after moving the controls: the new "
+                               f"values may not reach the kernel (text: {status0[:120]!r})")
+    return result
+
+
+def drive(page, notebook, frontend, *, bound_s=10.0, moves=5, shot_dir=None):
+    """After all cells ran: check outputs and widgets, exercise every dashboard."""
+    result = NotebookResult(notebook, frontend)
+    t0 = time.perf_counter()
+    install_helpers(page)
+    result.problems += wait_widgets_rendered(page, bound_s)
+    n = find_dashboards(page)
+    result.timings["dashboards"] = n
+    for i in range(1, n + 1):
+        shot = None
+        if i == 1 and shot_dir is not None:
+            shot = Path(shot_dir) / f"{Path(notebook).stem}-{frontend}-dashboard-1.png"
+        result.dashboards.append(exercise_dashboard(page, notebook, frontend, i, moves=moves,
+                                                    bound_s=bound_s, screenshot=shot))
+    result.problems += error_outputs(page)  # after the moves: errors they caused count too
+    result.timings["exercise_s"] = time.perf_counter() - t0
+    return result
+
+
+def latency_table(results, target_ms=250):
+    """Markdown table: one row per dashboard."""
+    lines = [
+        f"| notebook | frontend | dashboard | first slider | moves | median (ms) | max (ms) | "
+        f"median wall (ms) | max wall (ms) | median ≤ {target_ms} ms |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for nb in results:
+        if not nb.dashboards:
+            lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) | | | | | | | |")
+        for d in nb.dashboards:
+            s = d.summary()
+            ok = ("yes" if d.page_ms and statistics.median(d.page_ms) <= target_ms else
+                  "no" if d.page_ms else "-")
+            lines.append(f"| {d.notebook} | {d.frontend} | {d.index} | {d.label} | {len(d.wall_ms)} | "
+                         f"{s['median_page']} | {s['max_page']} | {s['median_wall']} | {s['max_wall']} | {ok} |")
+    lines.append("")
+    lines.append("median/max: in the page, keydown → MutationObserver sees the new figure image; "
+                 "wall: Python, key press → wait_for_function returned.")
+    return "\n".join(lines) + "\n"

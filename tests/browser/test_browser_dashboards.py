@@ -1,0 +1,212 @@
+"""The sliders, tested as a student uses them: every notebook in JupyterLab in a real browser.
+
+For each notebook of notebooks/ (a copy is served): open it in JupyterLab in headless
+Chromium, Run All Cells, then for every dashboard (see ``nbdriver.find_dashboards``) move a
+slider a few times with the keyboard, wait for the figure's image to change and for the
+status text to follow. Any error output, a widget that never renders, a figure that does not
+change within the bound or a caught error (``⚠``) in a status fails the notebook's test.
+The latencies go to ``latency.md`` in the session's temporary folder (printed at the end),
+with a screenshot of each notebook's first dashboard beside it.
+
+Needs Chromium and the test extra; without them these tests skip and say how to enable them.
+Select or deselect them with ``-m browser`` / ``-m "not browser"``.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pytest
+
+import nbdriver
+from nbdriver import BOUND_S, RESULTS, RUN_TIMEOUT_S, notebooks, write_report
+
+pytestmark = pytest.mark.browser
+
+MOVES = 5  # slider moves per dashboard (latency: median and max over these)
+
+
+def run_in_lab(page, lab, serve_dir, relpath, shot_dir, *, bound_s=BOUND_S, moves=MOVES):
+    """Open, Run All, check and exercise one notebook; the kernel is shut down afterwards."""
+    result = nbdriver.NotebookResult(relpath, "lab")
+    t0 = time.perf_counter()
+    try:
+        problem = nbdriver.open_in_lab(page, lab.base_url, lab.token, relpath)
+        result.timings["open_s"] = time.perf_counter() - t0
+        if problem:
+            result.problems.append(problem)
+            return result
+        t1 = time.perf_counter()
+        problems = nbdriver.run_all_in_lab(page, RUN_TIMEOUT_S)
+        result.timings["run_s"] = time.perf_counter() - t1
+        if problems:
+            result.problems += problems + nbdriver.error_outputs(page)
+            return result
+        driven = nbdriver.drive(page, relpath, "lab", bound_s=bound_s, moves=moves, shot_dir=shot_dir)
+        result.problems += driven.problems
+        result.dashboards = driven.dashboards
+        result.timings.update(driven.timings)
+        return result
+    finally:
+        result.timings["total_s"] = time.perf_counter() - t0
+        lab.shutdown_kernels_of(relpath)
+
+
+def explain(result):
+    lines = result.all_problems()
+    t = result.timings
+    lines.append("timings: " + ", ".join(f"{k} {v:.1f}" if isinstance(v, float) else f"{k} {v}"
+                                         for k, v in t.items()))
+    return "\n".join(lines)
+
+
+@pytest.mark.parametrize("notebook", notebooks())
+def test_dashboards_in_jupyterlab(notebook, lab, page, workspace, report_dir):
+    result = run_in_lab(page, lab, workspace["serve"], notebook, report_dir)
+    RESULTS.append(result)
+    write_report()
+    assert not result.all_problems(), explain(result)
+    print(explain(result))
+
+
+def voila_notebook():
+    """Section 4.4 (the lecture's app) when it exists, else the first notebook."""
+    names = notebooks()
+    preferred = [n for n in names if Path(n).name.startswith("4.4-")]
+    return (preferred or names or [None])[0]
+
+
+def test_a_notebook_as_a_voila_app(voila, page, report_dir):
+    relpath = voila_notebook()
+    if relpath is None:
+        pytest.skip("no notebook in notebooks/")
+    result = nbdriver.NotebookResult(relpath, "voila")
+    t0 = time.perf_counter()
+    result.problems += nbdriver.open_in_voila(page, voila.base_url, voila.token, relpath, RUN_TIMEOUT_S)
+    result.timings["render_s"] = time.perf_counter() - t0
+    if not result.problems:
+        driven = nbdriver.drive(page, relpath, "voila", bound_s=BOUND_S, moves=MOVES, shot_dir=report_dir)
+        result.problems += driven.problems
+        result.dashboards = driven.dashboards
+        result.timings.update(driven.timings)
+    else:
+        result.problems += nbdriver.error_outputs(page)
+    RESULTS.append(result)
+    write_report()
+    assert not result.all_problems(), explain(result)
+    print(explain(result))
+
+
+# ----------------------------------------------------------------- the checks themselves
+def notebook_json(*sources):
+    cells = [{"cell_type": "code", "execution_count": None, "id": f"c{i}", "metadata": {},
+              "outputs": [], "source": src} for i, src in enumerate(sources)]
+    return {"cells": cells, "nbformat": 4, "nbformat_minor": 5,
+            "metadata": {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+                         "language_info": {"name": "python"}}}
+
+
+SETUP = """\
+%matplotlib inline
+import warnings
+import numpy as np
+import ipywidgets as w
+import traitlets
+from IPython.display import display
+from matplotlib.figure import Figure
+from ctlib.dashboards import Dashboard
+
+def figure():
+    fig = Figure(figsize=(4, 2.5))
+    ax = fig.add_subplot()
+    x = np.linspace(0.0, 1.0, 50)
+    line, = ax.plot(x, x)
+    ax.set_ylim(-6, 6)
+    return fig, x, line"""
+
+BROKEN_DASHBOARDS = [
+    SETUP,
+    'warnings.warn("a harmless warning, not a failure")',
+    # 1: a good dashboard
+    """\
+fig1, x1, line1 = figure()
+def update_ok(a=1.0):
+    line1.set_ydata(a * x1)
+    return f"a = {a:.2f}"
+Dashboard(update_ok, fig1, a=(1.0, 0.0, 5.0, 0.1))""",
+    # 2: update() raises; Dashboard catches it into a '⚠ ...' status
+    """\
+fig2, x2, line2 = figure()
+def update_raises(a=1.0):
+    if a != 1.0:
+        raise ValueError("deliberate failure in update()")
+    line2.set_ydata(a * x2)
+    return f"a = {a:.2f}"
+Dashboard(update_raises, fig2, a=(1.0, 0.0, 5.0, 0.1))""",
+    # 3: a plain interactive_output whose callback raises: a traceback in the Output widget
+    """\
+fig3, x3, line3 = figure()
+b = w.FloatSlider(value=1.0, min=0.0, max=5.0, step=0.1, description="b")
+text3 = w.HTML("b = 1.00")
+def show(b):
+    if b != 1.0:
+        raise RuntimeError("deliberate failure in an interactive_output callback")
+    line3.set_ydata(b * x3)
+    text3.value = f"b = {b:.2f}"
+    display(fig3)
+w.VBox([b, w.interactive_output(show, {"b": b}), text3])""",
+    # 4: the figure never changes (the text does)
+    """\
+fig4, x4, line4 = figure()
+def update_frozen(c=1.0):
+    return f"c = {c:.2f}"
+Dashboard(update_frozen, fig4, c=(1.0, 0.0, 5.0, 0.1))""",
+    # a widget whose front-end code does not exist: never renders
+    """\
+class Ghost(w.DOMWidget):
+    _model_name = traitlets.Unicode("GhostModel").tag(sync=True)
+    _model_module = traitlets.Unicode("ctlib-no-such-module").tag(sync=True)
+    _model_module_version = traitlets.Unicode("0.0.1").tag(sync=True)
+    _view_name = traitlets.Unicode("GhostView").tag(sync=True)
+    _view_module = traitlets.Unicode("ctlib-no-such-module").tag(sync=True)
+    _view_module_version = traitlets.Unicode("0.0.1").tag(sync=True)
+Ghost()""",
+]
+
+CELL_RAISES = [
+    "%matplotlib inline\nimport numpy as np",
+    'raise ValueError("deliberate plain exception in a cell")',
+    'print("never runs")',
+]
+
+
+def test_the_checks_catch_broken_dashboards(lab, page, workspace, report_dir):
+    """Throwaway notebooks in the served copy (never in the repository) must fail the checks."""
+    folder = workspace["serve"] / "_selftest"
+    folder.mkdir(exist_ok=True)
+    (folder / "broken-dashboards.ipynb").write_text(json.dumps(notebook_json(*BROKEN_DASHBOARDS)))
+    (folder / "cell-raises.ipynb").write_text(json.dumps(notebook_json(*CELL_RAISES)))
+
+    bound = 3.0  # enough for these small figures; keeps the frozen-figure case short
+    broken = run_in_lab(page, lab, workspace["serve"], "_selftest/broken-dashboards.ipynb", None,
+                        bound_s=bound, moves=3)
+    raises = run_in_lab(page, lab, workspace["serve"], "_selftest/cell-raises.ipynb", None,
+                        bound_s=bound, moves=3)
+    report = ["# What the checks reported on deliberately broken notebooks", "",
+              "## broken-dashboards.ipynb", "", *[f"- {p}" for p in broken.all_problems()], "",
+              "## cell-raises.ipynb", "", *[f"- {p}" for p in raises.all_problems()], ""]
+    (report_dir / "selftest.md").write_text("\n".join(report), encoding="utf-8")
+    print("\n".join(report))
+
+    detail = explain(broken) + "\n" + explain(raises)
+    assert [d.index for d in broken.dashboards] == [1, 2, 3, 4], detail
+    ok, raising, traceback, frozen = broken.dashboards
+    assert ok.problems == [] and len(ok.wall_ms) == 3, detail
+    assert any("⚠ deliberate failure in update()" in p for p in raising.problems), detail
+    assert any("deliberate failure in an interactive_output callback" in p for p in traceback.problems), detail
+    assert any("figure did not change" in p for p in frozen.problems), detail
+    assert any("never rendered" in p for p in broken.problems), detail
+    assert not any("harmless" in p for p in broken.all_problems()), detail
+    assert any("execution stopped" in p for p in raises.problems), detail
+    assert any("ValueError: deliberate plain exception" in p for p in raises.problems), detail
