@@ -446,6 +446,19 @@ def via_point_paths(times=VIA_TIMES, q=VIA_Q, n_samples=801):
     return update, fig
 
 
+
+def _profile_figure():
+    """Three stacked axes (acceleration, velocity, position in degrees), one empty line each."""
+    fig, axes = new_figure(3, 1, height_per_row=2.0)
+    labels = ("(a) acceleration (deg/s$^2$)", "(b) velocity (deg/s)", "(c) position (deg)")
+    lines = []
+    for ax, label in zip(axes, labels):
+        (line,) = ax.plot([], [], color="tab:blue", lw=1.8)
+        lines.append(line)
+        ax.set_ylabel(label, fontsize=9)
+        ax.grid(True, alpha=0.3)
+    return fig, axes, lines
+
 def lfpb_profile(q0=0.0, q1=90.0, T=2.0, n_samples=801):
     """One rest-to-rest LFPB interval (4.2.8): acceleration, velocity, position (cf. Figure 4.2.4).
 
@@ -459,15 +472,8 @@ def lfpb_profile(q0=0.0, q1=90.0, T=2.0, n_samples=801):
     update : callable
     fig : matplotlib.figure.Figure
     """
-    fig, axes = new_figure(3, 1, height_per_row=2.0)
+    fig, axes, lines = _profile_figure()
     t = np.linspace(0.0, T, n_samples)
-    labels = ("(a) acceleration (deg/s$^2$)", "(b) velocity (deg/s)", "(c) position (deg)")
-    lines = []
-    for ax, label in zip(axes, labels):
-        (line,) = ax.plot([], [], color="tab:blue", lw=1.8)
-        lines.append(line)
-        ax.set_ylabel(label, fontsize=9)
-        ax.grid(True, alpha=0.3)
     marks = [ax.axvline(0.0, color="tab:orange", lw=0.8, ls=":") for ax in axes] + \
             [ax.axvline(T, color="tab:orange", lw=0.8, ls=":") for ax in axes]
     axes[0].set_title(f"LFPB from {q0:g} to {q1:g} deg in T = {T:g} s (cf. Figure 4.2.4)", fontsize=10)
@@ -518,14 +524,7 @@ def minimum_time_profile(q0=0.0, n_samples=801):
     update : callable
     fig : matplotlib.figure.Figure
     """
-    fig, axes = new_figure(3, 1, height_per_row=2.0)
-    labels = ("(a) acceleration (deg/s$^2$)", "(b) velocity (deg/s)", "(c) position (deg)")
-    lines = []
-    for ax, label in zip(axes, labels):
-        (line,) = ax.plot([], [], color="tab:blue", lw=1.8)
-        lines.append(line)
-        ax.set_ylabel(label, fontsize=9)
-        ax.grid(True, alpha=0.3)
+    fig, axes, lines = _profile_figure()
     switch = [ax.axvline(0.0, color="tab:orange", lw=1, ls="--") for ax in axes]
     axes[0].set_title("minimum-time move (cf. Figure 4.2.5); dashed: switching time $t_s$", fontsize=10)
     axes[-1].set_xlabel("time t (s)")
