@@ -58,6 +58,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .controllers import gains_array
+
 from .kinematics import orientation_error, rotation_about
 
 __all__ = ["CartesianController", "CartesianResult", "SingularityWarning", "StackedPath",
@@ -209,21 +211,6 @@ def task_error(arm, q, y_d, orientation="sin"):
 # --------------------------------------------------------------------------
 # The controllers (plain functions for ctlib.simulate)
 # --------------------------------------------------------------------------
-def _gain_vector(value, m, name):
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 2:
-        if arr.shape != (m, m) or np.count_nonzero(arr - np.diag(np.diag(arr))):
-            raise ValueError(f"{name} must be a scalar, a vector of {m} or a diagonal {m}x{m} matrix")
-        arr = np.diag(arr)
-    try:
-        out = np.broadcast_to(arr, (m,)).astype(float)
-    except ValueError:
-        raise ValueError(f"{name} must be a scalar or have {m} entries, got shape {arr.shape}") from None
-    if not np.all(np.isfinite(out)):
-        raise ValueError(f"{name} must be finite, got {out}")
-    return out
-
-
 @dataclass
 class CartesianController:
     """A Cartesian controller of Section 4.7 (build it with the factory functions).
@@ -289,8 +276,8 @@ class CartesianController:
         self.m = self.model.jacobian(np.zeros(self.model.n)).shape[0]
         if getattr(self.path, "n", self.m) != self.m:
             raise ValueError(f"the path has {self.path.n} coordinates but the arm's output has {self.m}")
-        self.kp = _gain_vector(self.kp, self.m, "kp")
-        self.kv = _gain_vector(self.kv, self.m, "kv")
+        self.kp = gains_array(self.kp, self.m, "kp")
+        self.kv = gains_array(self.kv, self.m, "kv")
         if self.inverse not in ("exact", "damped"):
             raise ValueError(f'inverse must be "exact" or "damped", not {self.inverse!r}')
         if not self.damping >= 0:
