@@ -55,6 +55,7 @@ class Arm:
         self.values = {k: float(merged[k]) for k in self.param_names}
         self.p = np.array([self.values[k] for k in self.param_names], dtype=float)
         self._dynamics = None
+        self._jit = None
 
     # ------------------------------------------------------------------ info
     @property
@@ -92,6 +93,31 @@ class Arm:
                              f"{self.name} has {self.param_names}")
         values = dict(self.values, **changes)
         return Arm(self.chain, values, _module=self._module)
+
+    @property
+    def jit(self):
+        """The arm's dynamics as compiled functions that return arrays, for control laws.
+
+        ``arm.jit.M(q)``, ``C(q, qd)``, ``G(q)``, ``F(qd)``, ``N(q, qd)``,
+        ``fk(q)``, ``J(q)``, ``Jdot_qd(q, qd)`` and
+        ``inverse_dynamics(q, qd, qdd)`` (= M qdd + N) use this arm's parameter
+        values; each also takes a parameter vector as an optional last
+        argument.  They can be called inside a law that
+        :func:`ctlib.simulate` compiles, and from plain Python too:
+
+        >>> import ctlib
+        >>> arm = ctlib.arms.two_link_planar()
+        >>> arm.jit.M(np.zeros(2)).tolist()
+        [[5.0, 2.0], [2.0, 1.0]]
+        """
+        if self._jit is None:
+            self._jit = codegen.load_jit_module(self._module, self.p)
+        return self._jit
+
+    @property
+    def structure(self):
+        """The generated module this arm runs on (shared by arms of the same structure)."""
+        return self._module
 
     def same_structure(self, other):
         """True when ``other`` runs on the same generated code (any parameters)."""

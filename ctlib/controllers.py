@@ -1,10 +1,19 @@
 # ctlib/controllers.py - the computed-torque family of Table 4.4.1, and gain design
-"""Controllers of Table 4.4.1 and Section 4.5, and the choice of their gains.
+"""Controllers of Table 4.4.1 and Section 4.5, each written once as a plain law.
 
-Every controller here is a small, frozen description (which law, which
-gains, which model) that :func:`ctlib.simulate` runs in compiled code.  Each
-also has a :meth:`Controller.torque` method, the same law in plain numpy,
-for reading, for notebooks and for the slower simulation path.
+A controller is a *law*, a plain Python function that reads like the book,
+
+.. code-block:: python
+
+    def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
+        ...
+        return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q), theta)
+
+together with its parameter vector ``p`` (gains, model parameters), and,
+for laws with memory, a state ``z`` (:class:`Controller`).
+:func:`ctlib.simulate` compiles the law with numba on first use
+(:mod:`ctlib.jit`), so a law a student writes runs as fast as these.
+``inspect.getsource(controller.law)`` shows the real code.
 
 With tracking error ``e = q_d - q`` (4.4.3) and ``v = Kv e' + Kp e + Ki eps``
 (``eps' = e``, 4.4.34):
@@ -20,13 +29,14 @@ Cartesian computed torque      ``tau = M J^-1 (yd'' - J' q' + v_y) + N``  (4.7.7
 
 "Approximate" computed torque is the same law with a model (``M_hat``,
 ``N_hat``) that differs from the plant: pass an arm with other parameters,
-e.g. ``arm.with_params(m2=1.0)`` while the plant carries a payload.
-
-A controller may also be a plain function ``tau = f(t, q, qd, ref)`` that a
-student writes; :func:`ctlib.simulate` then takes a slower, pure-Python path.
+e.g. ``arm.with_params(m2=1.0)`` while the plant carries a payload.  The
+model's parameter values travel in ``p``, so a model that changes needs no
+new compilation either.
 """
 from __future__ import annotations
 
+import functools
+import inspect
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,25 +45,6 @@ __all__ = ["Controller", "VelocityFilter", "computed_torque", "approximate_compu
            "cartesian_computed_torque",
            "pd_gravity", "independent_joint", "digital_computed_torque", "zero_torque",
            "critical_gains", "lq_gains", "lq_gains_riccati", "gains_array"]
-
-KINDS = ("computed_torque", "pd_gravity", "independent_joint", "cartesian_computed_torque")
-
-
-def gains_array(value, n, name="gain"):
-    """Broadcast a scalar or per-joint gain to a float vector of length n."""
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 2 and arr.shape == (n, n):
-        if np.count_nonzero(arr - np.diag(np.diag(arr))):
-            raise ValueError(f"{name} must be diagonal here (got a full {n}x{n} matrix); "
-                             "coupled gains are not supported by the simulator")
-        arr = np.diag(arr)
-    try:
-        out = np.broadcast_to(arr, (n,)).astype(float)
-    except ValueError:
-        raise ValueError(f"{name} must be a scalar or have {n} entries, got shape {arr.shape}") from None
-    if not np.all(np.isfinite(out)):
-        raise ValueError(f"{name} must be finite, got {out}")
-    return out
 
 
 @dataclass(frozen=True)
@@ -67,7 +58,8 @@ class VelocityFilter:
     ``e'_k = qd_d_k - v_k`` instead -- the variant the book says fails.
     ``initialise`` zeroes both estimates at k = 0 (otherwise the first
     difference is taken from q_{-1} = 0).  ``counts_per_rev`` quantises the
-    measured positions like an encoder (None: exact positions).
+    measured positions like an encoder, to the nearest count
+    (``ctlib.digital.quantise(q, counts_per_rev, "round")``; None: exact positions).
     """
 
     nu: float = 0.1
@@ -88,111 +80,252 @@ class VelocityFilter:
         return 0.0 if self.counts_per_rev is None else 2 * np.pi / self.counts_per_rev
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Controller:
-    """A controller of Table 4.4.1 (use the factory functions to build one).
+    """A control law, its parameters and its state: what :func:`ctlib.simulate` runs.
 
-    Attributes
+    Parameters
     ----------
-    kind : {"computed_torque", "pd_gravity", "independent_joint"}
-    kp, kv, ki : float or sequence
-        Gains (scalars apply to every joint).
-    model : Arm or None
-        The controller's model (M_hat, N_hat or G_hat); None for
-        independent joint control.
+    law : callable
+        ``tau = law(t, q, qd, q_d, qd_d, qdd_d, p)``, or with a state
+        ``tau = law(t, q, qd, q_d, qd_d, qdd_d, p, z, dz)``.  ``q_d, qd_d,
+        qdd_d`` are the reference (task-space y_d, y_d', y_d'' for a
+        Cartesian law).  In continuous control ``z`` is the law's state at
+        the current Runge-Kutta stage and the law writes dz/dt into ``dz``;
+        in digital control (``digital=True``) the law runs once per sample
+        and updates its memory ``z`` in place (``dz`` is unused).
+    params : array_like
+        The float vector ``p`` handed to the law (gains, model parameters).
+    state : int or array_like
+        Size of ``z`` (starting at zero) or its initial value.  By
+        convention its first n entries are the integrals of the joint errors
+        (what ``anti_windup`` freezes, and ``result.eps``).
     digital : bool
-        True for controllers meant to run sampled (``simulate(..., Ts=...)``).
-    velocity_filter : VelocityFilter or None
-        Digital only: estimate velocities from positions.
-    inner_every : int
-        Digital only: update the inner loop's M_hat, N_hat every this many
-        samples (multirate control, Section 4.5).
+        The law is a digital controller: it must run with ``simulate(..., Ts=...)``.
     anti_windup : bool
-        Stop integrating a joint's error while its torque is saturated
-        (conditional integration).
-    damping : float
-        Cartesian only: lambda of the damped least-squares inverse
-        J^T (J J^T + lambda^2 I)^-1 used in place of J^-1 (0: exact inverse).
+        Stop a joint's integrator (``z[i]``) while its torque is limited.
+    task_space : bool
+        The reference is a task-space path (Cartesian control).
+    model : Arm or None
+        The arm the law believes in (for results and messages).
+    name : str
+    sample_period_slot : int or None
+        Index of ``p`` that :func:`ctlib.simulate` sets to ``Ts``.
+    options : dict
+        Extra facts about the law (e.g. ``cond_warn`` for Cartesian laws).
     """
 
-    kind: str
-    kp: object
-    kv: object
-    ki: object = 0.0
-    model: object = None
+    law: object
+    params: object = ()
+    state: object = 0
     digital: bool = False
-    velocity_filter: VelocityFilter | None = None
-    inner_every: int = 1
     anti_windup: bool = False
-    damping: float = 0.0
-    name: str = field(default="", compare=False)
+    task_space: bool = False
+    model: object = None
+    name: str = ""
+    sample_period_slot: int | None = None
+    options: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.kind not in KINDS:
-            raise ValueError(f"kind must be one of {KINDS}, not {self.kind!r}")
-        if self.kind != "independent_joint" and self.model is None:
-            raise ValueError(f"a {self.kind.replace('_', ' ')} controller needs a model arm")
-        if int(self.inner_every) < 1:
-            raise ValueError(f"inner_every must be >= 1, got {self.inner_every}")
-
-    def gains(self, n):
-        """(kp, kv, ki) as float vectors of length n (computed once per n)."""
-        cache = self.__dict__.setdefault("_gains", {})
-        if n not in cache:
-            cache[n] = (gains_array(self.kp, n, "kp"), gains_array(self.kv, n, "kv"),
-                        gains_array(self.ki, n, "ki"))
-        return cache[n]
+        if not callable(self.law):
+            raise TypeError(f"law must be a function, got {type(self.law).__name__}")
+        p = np.array(self.params, dtype=float).ravel()
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"the parameters p of {self.label} must be finite, got {p}")
+        object.__setattr__(self, "params", p)
+        z0 = (np.zeros(int(self.state)) if np.ndim(self.state) == 0
+              else np.array(self.state, dtype=float).ravel())
+        object.__setattr__(self, "state", z0)
+        if not self.name:
+            object.__setattr__(self, "name", getattr(self.law, "__name__", "law"))
 
     @property
-    def has_integrator(self):
-        return bool(np.any(np.asarray(self.ki, dtype=float) != 0))
+    def label(self):
+        return self.name or getattr(self.law, "__name__", "law")
 
-    def torque(self, t, q, qd, ref, eps=None):
-        """The control law in plain numpy (continuous form).
+    @property
+    def n_state(self):
+        return self.state.size
+
+    def bind(self, n):
+        """This controller for an arm of ``n`` joints (scalar gains spread over the joints)."""
+        rebuild = self.options.get("rebuild")
+        return rebuild(n) if rebuild is not None else self
+
+    def param_vector(self, Ts=None):
+        """``p`` as the law receives it (with ``Ts`` written into its slot)."""
+        p = self.params.copy()
+        if self.sample_period_slot is not None and Ts is not None:
+            p[self.sample_period_slot] = Ts
+        return p
+
+    def source(self):
+        """The law's source code, as a student reads it."""
+        return inspect.getsource(self.law)
+
+    def torque(self, t, q, qd, ref, z=None, Ts=None):
+        """Evaluate the law once in plain Python (continuous form).
 
         Parameters
         ----------
         t : float
         q, qd : arrays (n,)
-            Measured joint positions and velocities.
-        ref : tuple (q_d, qd_d, qdd_d)
-        eps : array (n,) or None
-            Integral of the tracking error (PID); None means zero.
+        ref : (q_d, qd_d, qdd_d)
+        z : array or None
+            The law's state (default: its initial value).  For a digital
+            law it is updated in place, as at a sample.
         """
-        q = np.asarray(q, float)
-        n = q.shape[-1]
-        kp, kv, ki = self.gains(n)
-        q_d, qd_d, qdd_d = (np.asarray(r, float) for r in ref)
-        e, ed = q_d - q, qd_d - np.asarray(qd, float)
-        v = kv * ed + kp * e + (0.0 if eps is None else ki * eps)
-        if self.kind == "cartesian_computed_torque":
-            return self._cartesian_torque(q, np.asarray(qd, float), (q_d, qd_d, qdd_d), eps, kp, kv, ki)
-        if self.kind == "computed_torque":
-            return self.model.M(q) @ (qdd_d + v) + self.model.N(q, np.asarray(qd, float))
-        if self.kind == "pd_gravity":
-            return v + self.model.G(q)
-        return v
+        from .jit import prepare
 
-    def _cartesian_torque(self, q, qd, ref, eps, kp, kv, ki):
-        """(4.7.10) with ``ref`` the task-space reference (y_d, y_d', y_d'')."""
-        model = self.model
-        J = model.jacobian(q)
-        e_y = ref[0] - model.fk(q)
-        ed_y = ref[1] - J @ qd
-        b = ref[2] - model.jdot_qdot(q, qd) + kv * ed_y + kp * e_y + (0.0 if eps is None else ki * eps)
-        A = J @ J.T + self.damping**2 * np.eye(J.shape[0])
-        x = J.T @ np.linalg.solve(A, b)
-        return model.M(q) @ x + model.N(q, qd)
+        args = [np.ascontiguousarray(np.asarray(a, dtype=float)) for a in (q, qd, *ref)]
+        law = prepare(self.law, args[0].size, args[2].size, self.params.size, self.n_state,
+                      jit=False)
+        z = self.state.copy() if z is None else np.asarray(z, dtype=float)
+        return law.python(float(t), *args, self.param_vector(Ts), z, np.zeros(z.size))
 
 
+def _theta(model):
+    return np.asarray(model.p, dtype=float)
+
+
+def _check_model(model, who):
+    from .arms import Arm
+
+    if not isinstance(model, Arm):
+        raise TypeError(f"{who} needs a model arm (ctlib.arms.Arm), got {type(model).__name__}")
+
+
+def _pk(model_or_n, kp, kv, ki):
+    n = model_or_n if isinstance(model_or_n, int) else model_or_n.n
+    return [gains_array(kp, n, "kp"), gains_array(kv, n, "kv"), gains_array(ki, n, "ki")]
+
+
+# --------------------------------------------------------------------------
+# The laws, written once.  Each factory builds its law for one arm structure
+# (the law calls that structure's compiled dynamics); the model's parameter
+# values come in p, so every arm of that structure shares one compiled law.
+# --------------------------------------------------------------------------
+@functools.lru_cache(maxsize=None)
+def _pd_computed_torque_law(structure):
+    inverse_dynamics = structure.jit_inverse_dynamics
+
+    def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
+        """PD computed torque (4.4.14): tau = M(q)(qdd_d + Kv e' + Kp e) + N(q, qd)."""
+        n = q.shape[0]
+        kp, kv, theta = p[:n], p[n:2 * n], p[3 * n:]
+        return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q), theta)
+    return pd_computed_torque
+
+
+@functools.lru_cache(maxsize=None)
+def _pid_computed_torque_law(structure):
+    inverse_dynamics = structure.jit_inverse_dynamics
+
+    def pid_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
+        """PID computed torque (4.4.36): tau = M(qdd_d + Kv e' + Kp e + Ki eps) + N, eps' = e."""
+        n = q.shape[0]
+        kp, kv, ki, theta = p[:n], p[n:2 * n], p[2 * n:3 * n], p[3 * n:]
+        deps[:] = q_d - q
+        return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q) + ki * eps, theta)
+    return pid_computed_torque
+
+
+@functools.lru_cache(maxsize=None)
+def _pd_gravity_law(structure):
+    gravity = structure.jit_G
+
+    def pd_plus_gravity(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
+        """PD(+I) plus gravity (4.4.49): tau = Kv e' + Kp e + Ki eps + G(q), eps' = e."""
+        n = q.shape[0]
+        kp, kv, ki, theta = p[:n], p[n:2 * n], p[2 * n:3 * n], p[3 * n:]
+        deps[:] = q_d - q
+        return kv * (qd_d - qd) + kp * (q_d - q) + ki * eps + gravity(q, theta)
+    return pd_plus_gravity
+
+
+def independent_joint_pid(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
+    """Independent joint PD/PID (Table 4.4.1): tau = Kv e' + Kp e + Ki eps, eps' = e."""
+    n = q.shape[0]
+    kp, kv, ki = p[:n], p[n:2 * n], p[2 * n:3 * n]
+    deps[:] = q_d - q
+    return kv * (qd_d - qd) + kp * (q_d - q) + ki * eps
+
+
+def no_torque(t, q, qd, q_d, qd_d, qdd_d, p):
+    """tau = 0: the arm moves freely."""
+    return np.zeros(q.shape[0])
+
+
+@functools.lru_cache(maxsize=None)
+def _digital_computed_torque_law(structure):
+    M, N = structure.jit_M, structure.jit_N
+
+    def digital_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):
+        """Digital PD(+I) computed torque (4.5.3), run once per sample (Fig. 4.5.4).
+
+        p = [kp, kv, ki, Ts, nu, g, velocity, quantum, initialise, inner_every, theta];
+        z = [eps, v, ev, q_prev, e_prev, k, M_hat (n*n), N_hat (n)].
+        """
+        n = q.shape[0]
+        kp, kv, ki = p[:n], p[n:2 * n], p[2 * n:3 * n]
+        Ts, nu, g, velocity, quantum, initialise, every = p[3 * n:3 * n + 7]
+        theta = p[3 * n + 7:]
+        eps, v, ev, q_prev, e_prev = z[:n], z[n:2 * n], z[2 * n:3 * n], z[3 * n:4 * n], z[4 * n:5 * n]
+        k = z[5 * n]                              # samples so far
+        if quantum > 0.0:                         # encoder: the nearest count
+            q = quantum * np.floor(q / quantum + 0.5)
+        e, ed = q_d - q, qd_d - qd                # ed from measured velocities ...
+        if velocity > 0.0:                        # ... or from filtered differences (4.5.7)
+            v[:] = nu * v + g * (q - q_prev) / Ts
+            ev[:] = nu * ev + g * (e - e_prev) / Ts
+            if k == 0.0 and initialise > 0.0:
+                v[:] = 0.0
+                ev[:] = 0.0
+            q_prev[:] = q
+            e_prev[:] = e
+            qd = v.copy()
+            ed = ev.copy() if velocity == 1.0 else qd_d - v
+        first = 5 * n + 1
+        if k % every == 0.0:                      # inner loop: M, N every `every` samples
+            z[first:first + n * n] = M(q, theta).ravel()
+            z[first + n * n:first + n * n + n] = N(q, qd, theta)
+        z[5 * n] = k + 1.0
+        a = qdd_d + kv * ed + kp * e + ki * eps
+        tau = z[first + n * n:first + n * n + n].copy()          # N_hat
+        for i in range(n):                                       # + M_hat a
+            for j in range(n):
+                tau[i] += z[first + i * n + j] * a[j]
+        eps += Ts * e                             # the discrete integrator
+        return tau
+    return digital_computed_torque
+
+
+# --------------------------------------------------------------------------
+# Factories: a law with its parameters
+# --------------------------------------------------------------------------
 def computed_torque(model, kp, kv, ki=0.0, anti_windup=False):
     """PD or PID computed-torque control (4.4.14), (4.4.36).
 
     ``model`` is the arm the controller believes in; when it is the plant
     itself the error obeys ``e'' + Kv e' + Kp e (+ Ki eps) = M^-1 tau_d``.
+
+    Examples
+    --------
+    >>> import ctlib
+    >>> arm = ctlib.arms.two_link_planar()
+    >>> ctl = computed_torque(arm, 100.0, 20.0)
+    >>> ctl.name
+    'PD computed torque'
+    >>> print(ctl.source().splitlines()[0].strip())
+    def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
     """
-    return Controller("computed_torque", kp, kv, ki, model=model, anti_windup=anti_windup,
-                      name="PID computed torque" if np.any(np.asarray(ki) != 0) else "PD computed torque")
+    _check_model(model, "computed torque")
+    gains = _pk(model, kp, kv, ki)
+    pid = bool(np.any(gains[2] != 0))
+    law = (_pid_computed_torque_law if pid else _pd_computed_torque_law)(model.structure)
+    return Controller(law, np.concatenate(gains + [_theta(model)]), state=model.n if pid else 0,
+                      anti_windup=anti_windup, model=model,
+                      name="PID computed torque" if pid else "PD computed torque")
 
 
 def approximate_computed_torque(model_hat, kp, kv, ki=0.0):
@@ -201,40 +334,57 @@ def approximate_computed_torque(model_hat, kp, kv, ki=0.0):
     Error system (4.4.44): ``e'' = u - Delta u + d`` with
     ``Delta = I - M^-1 M_hat`` and ``d = M^-1 tau_d + Delta qdd_d + delta``.
     """
-    return Controller("computed_torque", kp, kv, ki, model=model_hat,
+    ctl = computed_torque(model_hat, kp, kv, ki)
+    return Controller(ctl.law, ctl.params, ctl.state, model=model_hat,
                       name="approximate computed torque")
 
 
 def pd_gravity(model, kp, kv, ki=0.0):
-    """PD-plus-gravity control (4.4.49): ``tau = Kv e' + Kp e + G(q)``."""
-    return Controller("pd_gravity", kp, kv, ki, model=model, name="PD plus gravity")
+    """PD-plus-gravity control (4.4.49): ``tau = Kv e' + Kp e (+ Ki eps) + G(q)``."""
+    _check_model(model, "PD plus gravity")
+    return Controller(_pd_gravity_law(model.structure),
+                      np.concatenate(_pk(model, kp, kv, ki) + [_theta(model)]), state=model.n,
+                      model=model, name="PD plus gravity")
 
 
 def independent_joint(kp, kv, ki=0.0, anti_windup=False):
-    """Classical independent-joint PD or PID control (Table 4.4.1)."""
-    return Controller("independent_joint", kp, kv, ki, anti_windup=anti_windup,
-                      name="classical PID" if np.any(np.asarray(ki) != 0) else "classical PD")
+    """Classical independent-joint PD or PID control (Table 4.4.1).
+
+    Scalars apply to every joint; the number of joints comes from the
+    longest of ``kp, kv, ki`` (give per-joint gains for more than one joint
+    when the arm is not known here: ``simulate`` broadcasts a scalar set).
+    """
+    def build(n):
+        return Controller(independent_joint_pid, np.concatenate(_pk(n, kp, kv, ki)), state=n,
+                          anti_windup=anti_windup, name=name)
+
+    size = max(np.size(kp), np.size(kv), np.size(ki))
+    name = "classical PID" if np.any(np.asarray(ki, dtype=float) != 0) else "classical PD"
+    ctl = build(size)
+    if size == 1:                      # scalar gains: sized for the arm by simulate
+        ctl.options["rebuild"] = build
+    return ctl
+
+
+def zero_torque():
+    """No control at all (tau = 0): free motion of the arm."""
+    return Controller(no_torque, [], name="zero torque")
 
 
 def cartesian_computed_torque(model, kp, kv, ki=0.0, damping=0.0):
     """Cartesian computed torque (4.7.7)-(4.7.10) on the end-effector output y = h(q).
 
-    ``tau = M J^-1 (y_d'' - J' q' + Kv e_y' + Kp e_y) + N`` with
+    ``tau = M J^-1 (y_d'' - J' q' + Kv e_y' + Kp e_y (+ Ki eps)) + N`` with
     ``e_y = y_d - y``.  The reference given to :func:`ctlib.simulate` is then a
     *task-space* path (e.g. :func:`ctlib.paths.circle`), and the result's
     ``e`` is the Cartesian error.  The model's task must be square: ``xy``
     for two joints, ``xyphi`` for three planar joints.  ``damping`` > 0 uses
-    the damped least-squares inverse near singular configurations.
+    the damped least-squares inverse ``J^T (J J^T + damping^2 I)^-1`` near
+    singular configurations.  (:mod:`ctlib.cartesian` has the family.)
     """
-    if damping < 0:
-        raise ValueError(f"damping must be >= 0, got {damping}")
-    return Controller("cartesian_computed_torque", kp, kv, ki, model=model,
-                      damping=float(damping), name="Cartesian computed torque")
+    from . import cartesian
 
-
-def zero_torque():
-    """No control at all (tau = 0): free motion of the arm."""
-    return Controller("independent_joint", 0.0, 0.0, name="zero torque")
+    return cartesian.cartesian_law_controller(model, "ct", kp, kv, ki=ki, damping=damping)
 
 
 def digital_computed_torque(model, kp, kv, velocity_filter=None, ki=0.0, inner_every=1,
@@ -249,14 +399,42 @@ def digital_computed_torque(model, kp, kv, velocity_filter=None, ki=0.0, inner_e
     integrator (``ki``) is eps_k = eps_{k-1} + Ts e_k; ``anti_windup`` stops
     it for a joint whose torque is saturated.
     """
-    return Controller("computed_torque", kp, kv, ki, model=model, digital=True,
-                      velocity_filter=velocity_filter, inner_every=int(inner_every),
-                      anti_windup=anti_windup, name="digital computed torque")
+    _check_model(model, "digital computed torque")
+    if int(inner_every) < 1:
+        raise ValueError(f"inner_every must be >= 1, got {inner_every}")
+    n = model.n
+    vf = velocity_filter
+    velocity = 0.0 if vf is None else (1.0 if vf.error_filter else 2.0)
+    settings = [0.0,                                         # Ts, set by simulate
+                vf.nu if vf else 0.0, (1.0 - vf.nu) if vf and vf.unit_gain else 1.0, velocity,
+                vf.quantum if vf else 0.0, 1.0 if (vf is None or vf.initialise) else 0.0,
+                float(int(inner_every))]
+    p = np.concatenate(_pk(model, kp, kv, ki) + [settings, _theta(model)])
+    return Controller(_digital_computed_torque_law(model.structure), p,
+                      state=5 * n + 1 + n * n + n, digital=True, anti_windup=anti_windup,
+                      model=model, name="digital computed torque", sample_period_slot=3 * n)
 
 
 # --------------------------------------------------------------------------
 # Gains
 # --------------------------------------------------------------------------
+def gains_array(value, n, name="gain"):
+    """Broadcast a scalar or per-joint gain to a float vector of length n."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 2 and arr.shape == (n, n):
+        if np.count_nonzero(arr - np.diag(np.diag(arr))):
+            raise ValueError(f"{name} must be diagonal here (got a full {n}x{n} matrix); "
+                             "coupled gains are not supported by the simulator")
+        arr = np.diag(arr)
+    try:
+        out = np.broadcast_to(arr, (n,)).astype(float)
+    except ValueError:
+        raise ValueError(f"{name} must be a scalar or have {n} entries, got shape {arr.shape}") from None
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"{name} must be finite, got {out}")
+    return out
+
+
 def critical_gains(omega_n, zeta=1.0):
     """PD gains for natural frequency ``omega_n`` and damping ``zeta`` (4.4.21).
 

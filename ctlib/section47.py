@@ -20,6 +20,7 @@ Contents
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -222,11 +223,11 @@ def run_cartesian(law="ct", omega_n=10.0, path=None, x0=None, t_final=2 * math.p
 
 def joint_result_in_cartesian(model, sim, path, label=""):
     """A joint-space :class:`ctlib.SimulationResult` seen in Cartesian space."""
-    y = model.fk(sim.q)
-    y_d = np.asarray(path(sim.t)[0], float)
-    cond = cartesian._cond(model.jacobian(sim.q))
-    return cartesian.CartesianResult(sim.t, sim.q, sim.qd, sim.tau, y, y_d, y_d - y, cond,
-                                     sim.status, [], compiled=True, label=label)
+    y_d, yd_d, ydd_d = (np.asarray(a, float) for a in path(sim.t))
+    return dataclasses.replace(
+        sim, q_desired=y_d, qd_desired=yd_d, qdd_desired=ydd_d, y=model.fk(sim.q),
+        yd=np.einsum("kij,kj->ki", model.jacobian(sim.q), sim.qd),
+        cond=cartesian.condition_numbers(model, sim.q), controller=label or sim.controller)
 
 
 def run_approach2(omega_n=10.0, path=None, x0=None, t_final=2 * math.pi, dt=0.005, plant=None,

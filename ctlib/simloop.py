@@ -4,21 +4,22 @@
 This file is a *template*: :mod:`ctlib.codegen` appends everything below the
 marker line to each generated arm module, where the names ``mass_matrix``,
 ``bias``, ``gravity`` and ``N_JOINTS`` are that arm's compiled dynamics.
-Keeping the loop in the same module as the dynamics lets numba compile the
-whole simulation into one piece of machine code and cache it on disk.
 
 Read it as the book's TRESP with its subroutines (Figures 4.3.3 and 4.4.2):
 
-* ``rk4_step`` is the Runge-Kutta integrator with period ``dt`` (T_R);
-* ``model_terms`` + ``control_law`` are subroutine CTL / DIG: the inner loop
-  ``M_hat (qdd_d + Kv e' + Kp e + Ki eps) + N_hat`` (4.4.9, 4.4.36, 4.4.43),
-  PD-plus-gravity (4.4.49) or independent joint PD/PID (Table 4.4.1);
+* the control law -- subroutine CTL / DIG -- is *not* here: it is a plain
+  Python function ``law(t, q, qd, q_d, qd_d, qdd_d, p, z, dz)`` (see
+  :mod:`ctlib.controllers`), compiled on its own and passed to ``run`` as a
+  function value, so a new law never recompiles the loop;
 * ``arm_rhs`` is subroutine ARM: it solves ``M(q) qdd = tau - N - tau_d``
   (4.3.5) by a Cholesky factorisation of M, never an explicit inverse;
-* ``run`` is the driver: continuous control (the controller evaluated at
-  every Runge-Kutta stage) or digital control (the controller evaluated every
-  ``Ts = m dt`` from sampled measurements, the torque held by a zero-order
-  hold in between, Figure 4.3.3).
+* ``run`` is the driver with its Runge-Kutta step of length ``dt`` (T_R):
+  continuous control (the law evaluated at every Runge-Kutta stage) or
+  digital control (the law evaluated every ``Ts = m dt`` from sampled
+  measurements, the torque held by a zero-order hold in between, Figure
+  4.3.3);
+* the ``jit_*`` functions are the arm's dynamics as functions that return
+  arrays, the building blocks of compiled laws (``arm.jit``).
 """
 import math  # noqa: F401  (used by the generated code below)
 
@@ -30,18 +31,14 @@ from numba import njit  # noqa: F401
 mass_matrix = coriolis_matrix = bias = mass_bias = gravity = friction = None
 potential_energy = fk = task_output = jacobian = jdot_qdot = None
 N_JOINTS = 0
+FK_OUT = (0,)
+TASK_DIM = 0
 
 # --- template starts here ---
 # ==========================================================================
 # Simulation loop (copied from ctlib/simloop.py by ctlib.codegen)
 # ==========================================================================
-CT = 0            # computed torque: M_hat (qdd_d + v) + N_hat        (4.4.14, 4.4.36, 4.4.43)
-PD_GRAVITY = 1    # PD(+I) plus gravity: v + G_hat                      (4.4.49)
-INDEPENDENT = 2   # independent joint PD/PID: v                         (Table 4.4.1)
-CARTESIAN = 3     # Cartesian computed torque: M_hat x + N_hat,
-#                   x = J^-1 (yd''  - J' q' + v_y)                         (4.7.7), (4.7.10)
-
-OK, NOT_FINITE, OUT_OF_BOUND, SINGULAR, SINGULAR_JACOBIAN = 0, 1, 2, 3, 4
+OK, NOT_FINITE, OUT_OF_BOUND, SINGULAR, LAW_SHAPE, LAW_NOT_FINITE = 0, 1, 2, 3, 4, 5
 
 
 @njit(cache=True, inline='always')
@@ -74,86 +71,6 @@ def cholesky_solve(A, b, L, x):
 
 
 @njit(cache=True, inline='always')
-def model_terms(kind, q, qd, p_model, M_hat, N_hat):
-    """The inner loop's model: M_hat, N_hat (CT) or G_hat in N_hat (PD-gravity)."""
-    if kind == CT or kind == CARTESIAN:
-        mass_bias(q, qd, p_model, M_hat, N_hat)
-    elif kind == PD_GRAVITY:
-        gravity(q, p_model, N_hat)
-
-
-@njit(cache=True, inline='always')
-def control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, x, tau, sat):
-    """Outer PD/PID loop v = Kv e' + Kp e + Ki eps, the inner loop, saturation.
-
-    ``ref[j, 2]`` is the desired acceleration; ``sat[i]`` tells whether
-    joint i's torque was limited to ``tau_max[i]``.  For Cartesian computed
-    torque ``x`` is the joint acceleration command of :func:`cartesian_command`.
-    """
-    n = e.shape[0]
-    for i in range(n):
-        if kind == CARTESIAN:
-            acc = N_hat[i]
-            for k in range(n):
-                acc += M_hat[i, k] * x[k]
-        elif kind == CT:
-            acc = N_hat[i]
-            for k in range(n):
-                acc += M_hat[i, k] * (ref[j, 2, k] + kv[k] * ed[k] + kp[k] * e[k] + ki[k] * eps[k])
-        else:
-            acc = kv[i] * ed[i] + kp[i] * e[i] + ki[i] * eps[i]
-            if kind == PD_GRAVITY:
-                acc += N_hat[i]
-        sat[i] = abs(acc) > tau_max[i]
-        tau[i] = math.copysign(tau_max[i], acc) if sat[i] else acc
-
-
-@njit(cache=True)
-def cartesian_command(q, qd, p, ref, j, kp, kv, ki, eps, damping, e, ed, x):
-    """Task-space outer loop of Cartesian computed torque (4.7.7)-(4.7.10).
-
-    With y = h(q) the end-effector output, e_y = y_d - y and
-    e_y' = y_d' - J q' (4.7.16), the joint acceleration command is
-    ``x = J^-1 (y_d'' - J' q' + Kv e_y' + Kp e_y + Ki eps)``, computed as
-    ``J^T (J J^T + damping^2 I)^-1 (...)``: exactly J^-1 when damping = 0,
-    the damped least-squares inverse near singularities otherwise.  Writes
-    e_y, e_y' into e, ed; returns False when J J^T + damping^2 I is singular.
-    """
-    n = q.shape[0]
-    y = np.empty(n)
-    J = np.empty((n, n))
-    jdq = np.empty(n)
-    A = np.empty((n, n))
-    L = np.zeros((n, n))
-    w = np.empty(n)
-    b = np.empty(n)
-    task_output(q, p, y)
-    jacobian(q, p, J)
-    jdot_qdot(q, qd, p, jdq)
-    for r in range(n):
-        ydot = 0.0
-        for c in range(n):
-            ydot += J[r, c] * qd[c]
-        e[r] = ref[j, 0, r] - y[r]
-        ed[r] = ref[j, 1, r] - ydot
-        b[r] = ref[j, 2, r] - jdq[r] + kv[r] * ed[r] + kp[r] * e[r] + ki[r] * eps[r]
-    for r in range(n):
-        for c in range(n):
-            acc = damping * damping if r == c else 0.0
-            for k in range(n):
-                acc += J[r, k] * J[c, k]
-            A[r, c] = acc
-    if not cholesky_solve(A, b, L, w):
-        return False
-    for c in range(n):
-        acc = 0.0
-        for r in range(n):
-            acc += J[r, c] * w[r]
-        x[c] = acc
-    return True
-
-
-@njit(cache=True, inline='always')
 def arm_rhs(q, qd, tau, tau_d, j, p_plant, row, M, N, L, qdd):
     """Subroutine ARM: solve M(q) qdd = tau - N(q, qd) - tau_d (4.3.5).
 
@@ -163,24 +80,6 @@ def arm_rhs(q, qd, tau, tau_d, j, p_plant, row, M, N, L, qdd):
     for i in range(q.shape[0]):
         N[i] = tau[i] - N[i] - tau_d[j, i]
     return cholesky_solve(M, N, L, qdd)
-
-
-@njit(cache=True)
-def sampled_control(kind, q, qd, e, ed, eps, update_model, p_model, M_hat, N_hat, ref, j,
-                    kp, kv, ki, tau_max, damping, x, tau, sat):
-    """The digital controller's computation at one sample instant.
-
-    A separate (not inlined) function: it runs once per sample, and keeping
-    it out of ``run`` halves the code numba has to compile there.  Returns
-    False when a Cartesian controller meets a singular Jacobian.
-    """
-    if update_model:                             # multirate inner loop
-        model_terms(kind, q, qd, p_model, M_hat, N_hat)
-    if kind == CARTESIAN:
-        if not cartesian_command(q, qd, p_model, ref, j, kp, kv, ki, eps, damping, e, ed, x):
-            return False
-    control_law(kind, M_hat, N_hat, e, ed, eps, ref, j, kp, kv, ki, tau_max, x, tau, sat)
-    return True
 
 
 # ---- batch versions: loop over a leading batch axis (parameter sweeps) ----
@@ -272,81 +171,77 @@ def _row(switch_steps, step):
     return r
 
 
-@njit(cache=True, nogil=True)
-def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
-        kind, kp, kv, ki, p_model, tau_max, anti_windup, damping,
-        vel_mode, nu, unit_gain, init_filters, quant, inner_every, bound,
-        X, TAU):
-    """Integrate the closed loop; fill X (q, qd, eps per row) and TAU.
+def run(law, y0, z0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
+        p, tau_max, anti_windup, bound, X, Z, TAU, where):
+    """Integrate the closed loop under ``law``; fill X (q, qd), Z (law state), TAU.
 
-    ``m == 0``: continuous control, controller at every RK4 stage, state
-    (q, qd, eps).  ``m >= 1``: digital control every m steps (Ts = m dt)
-    with a zero-order hold.  ``ref[j]`` holds (q_d, qd_d, qdd_d) at time
-    j dt / 2 (half-step grid); ``hold_ref`` uses the value at the start of
-    each step for all four stages (the book's SYSINP).  When the model is
-    the plant itself (exact computed torque) the plant's M and N are the
-    controller's, computed once per stage.  Returns (status, last row).
+    ``law(t, q, qd, q_d, qd_d, qdd_d, p, z, dz)`` returns the torque.
+
+    * ``m == 0``: continuous control.  The law runs at every Runge-Kutta
+      stage; ``z`` is its state (e.g. the integral of the error) at that
+      stage and the law writes dz/dt into ``dz``; RK4 integrates it with q, qd.
+    * ``m >= 1``: digital control every ``m`` steps (Ts = m dt).  The law
+      runs once per sample on the sampled q, qd and may update its memory
+      ``z`` in place (integrator, filters); the torque is held in between
+      (zero-order hold, Figure 4.3.3).
+
+    ``ref[j]`` holds (q_d, qd_d, qdd_d) at time j dt / 2 (half-step grid);
+    ``hold_ref`` uses the value at the start of each step for all four
+    stages (the book's SYSINP).  The torque is limited to ``tau_max``; with
+    ``anti_windup`` the first n entries of ``z`` (the integrators) stop for
+    a joint whose torque is limited (conditional integration).
+    The run stops when a state leaves ``|y[a]| <= bound[a]``.
+    ``where`` holds the step being computed and the time of the last law
+    call (read when the law raises).
+    Returns (status, last step).
+
+    This function is compiled with numba for every arm (and run as plain
+    Python when a law cannot be compiled): the same code either way.
     """
     n = N_JOINTS
+    nz = z0.shape[0]
     M = np.empty((n, n))
     L = np.zeros((n, n))
-    M_hat = np.zeros((n, n))
-    N_hat = np.zeros(n)
     Nw = np.empty(n)
-    q = np.empty(n)          # the state at a Runge-Kutta stage, in three parts
+    y = np.empty(2 * n)      # the state q, qd at the start of a step
+    q = np.empty(n)          # ... and at a Runge-Kutta stage
     qd = np.empty(n)
-    eps = np.empty(n)
-    e = np.empty(n)
-    ed = np.empty(n)
+    z = np.empty(nz)         # the law's state: at a stage (continuous) or its memory (digital)
+    zs = np.empty(nz)
+    dz = np.zeros(nz)
+    kz = np.zeros((4, nz))
+    k = np.zeros((4, 2 * n))
     tau = np.zeros(n)
     sat = np.zeros(n, dtype=np.bool_)
-    y = np.empty(3 * n)
-    k = np.zeros((4, 3 * n))
     qdd = np.empty(n)
-    x = np.zeros(n)          # Cartesian: joint acceleration command
-    v = np.zeros(n)          # digital: velocity estimate
-    ev = np.zeros(n)         # digital: velocity-error estimate
-    q_prev = np.zeros(n)
-    e_prev = np.zeros(n)
-    y[:] = x0
+    for a in range(2 * n):
+        y[a] = y0[a]
+    for a in range(nz):
+        z[a] = z0[a]
     continuous = m == 0
-    Ts = m * dt
-    gain = (1.0 - nu) if unit_gain else 1.0
-    sample = 0
     for i in range(n_steps + 1):
+        where[0] = i
         row = _row(plant_switch, i)
-        same_model = continuous and (kind == CT or kind == CARTESIAN)
-        for a in range(p_model.shape[0]):
-            same_model = same_model and p_model[a] == plant_params[row, a]
         # ------------- digital controller: sample, compute, hold ------------
         if not continuous and i % m == 0:
             for a in range(n):
                 q[a] = y[a]
-                if quant > 0.0:                      # encoder resolution
-                    q[a] = quant * math.floor(y[a] / quant + 0.5)
                 qd[a] = y[n + a]
-                eps[a] = y[2 * n + a]
-                e[a] = ref[2 * i, 0, a] - q[a]
-                ed[a] = ref[2 * i, 1, a] - qd[a]     # measured velocities
-            if vel_mode > 0:                         # filtered derivatives (4.5.7)
-                for a in range(n):
-                    v[a] = nu * v[a] + gain * (q[a] - q_prev[a]) / Ts
-                    ev[a] = nu * ev[a] + gain * (e[a] - e_prev[a]) / Ts
-                    if sample == 0 and init_filters:
-                        v[a] = 0.0
-                        ev[a] = 0.0
-                    q_prev[a] = q[a]
-                    e_prev[a] = e[a]
-                    qd[a] = v[a]
-                    ed[a] = ev[a] if vel_mode == 1 else ref[2 * i, 1, a] - v[a]
-            update_model = sample % inner_every == 0
-            if not sampled_control(kind, q, qd, e, ed, eps, update_model, p_model, M_hat, N_hat,
-                                   ref, 2 * i, kp, kv, ki, tau_max, damping, x, tau, sat):
-                return SINGULAR_JACOBIAN, i
-            for a in range(n):                       # discrete integrator
-                if not (anti_windup and sat[a]):
-                    y[2 * n + a] += Ts * e[a]
-            sample += 1
+            for a in range(nz):
+                zs[a] = z[a]
+            where[1] = i * dt
+            out = law(i * dt, q, qd, ref[2 * i, 0], ref[2 * i, 1], ref[2 * i, 2], p, z, dz)
+            if out.shape[0] != n:
+                return LAW_SHAPE, i
+            for a in range(n):
+                if not math.isfinite(out[a]):
+                    return LAW_NOT_FINITE, i
+                sat[a] = abs(out[a]) > tau_max[a]
+                tau[a] = math.copysign(tau_max[a], out[a]) if sat[a] else out[a]
+                if anti_windup and sat[a] and a < nz:
+                    z[a] = zs[a]                     # conditional integration
+        for a in range(nz):
+            Z[i, a] = z[a]
         # ------------- one Runge-Kutta step of length dt --------------------
         # (at i == n_steps only the first stage runs, to record the torque)
         for s in range(4):
@@ -355,52 +250,119 @@ def run(x0, n_steps, dt, m, ref, hold_ref, tau_d, plant_params, plant_switch,
             for a in range(n):
                 q[a] = y[a] + h * k[s - 1, a]
                 qd[a] = y[n + a] + h * k[s - 1, n + a]
-                eps[a] = y[2 * n + a] + h * k[s - 1, 2 * n + a]
-                k[s, 2 * n + a] = 0.0
-            if continuous:                           # controller at every stage
+            if continuous:                           # the law at every stage
                 jr = 2 * i if hold_ref else j
+                for a in range(nz):
+                    zs[a] = z[a] + h * kz[s - 1, a]
+                    dz[a] = 0.0
+                where[1] = i * dt + h
+                out = law(i * dt + h, q, qd, ref[jr, 0], ref[jr, 1], ref[jr, 2], p, zs, dz)
+                if out.shape[0] != n:
+                    return LAW_SHAPE, i
                 for a in range(n):
-                    e[a] = ref[jr, 0, a] - q[a]
-                    ed[a] = ref[jr, 1, a] - qd[a]
-                model_terms(kind, q, qd, p_model, M_hat, N_hat)
-                if kind == CARTESIAN:
-                    if not cartesian_command(q, qd, p_model, ref, jr, kp, kv, ki, eps, damping,
-                                             e, ed, x):
-                        return SINGULAR_JACOBIAN, i
-                control_law(kind, M_hat, N_hat, e, ed, eps, ref, jr, kp, kv, ki, tau_max, x,
-                            tau, sat)
-                for a in range(n):
-                    if not (anti_windup and sat[a]):
-                        k[s, 2 * n + a] = e[a]
+                    if not math.isfinite(out[a]):
+                        return LAW_NOT_FINITE, i
+                    sat[a] = abs(out[a]) > tau_max[a]
+                    tau[a] = math.copysign(tau_max[a], out[a]) if sat[a] else out[a]
+                    if anti_windup and sat[a] and a < nz:
+                        dz[a] = 0.0                  # conditional integration
+                for a in range(nz):
+                    kz[s, a] = dz[a]
             if s == 0:
                 for a in range(n):
                     TAU[i, a] = tau[a]
-                for a in range(3 * n):
+                for a in range(2 * n):
                     X[i, a] = y[a]
                 if i == n_steps:
                     return OK, n_steps
-            if same_model:                           # plant = model: reuse M, N
-                for a in range(n):
-                    Nw[a] = tau[a] - N_hat[a] - tau_d[j, a]
-                    for b in range(n):
-                        M[a, b] = M_hat[a, b]
-                ok = cholesky_solve(M, Nw, L, qdd)
-            else:
-                ok = arm_rhs(q, qd, tau, tau_d, j, plant_params, row, M, Nw, L, qdd)
-            if not ok:
+            if not arm_rhs(q, qd, tau, tau_d, j, plant_params, row, M, Nw, L, qdd):
                 return SINGULAR, i
             for a in range(n):
                 k[s, a] = qd[a]
                 k[s, n + a] = qdd[a]
         bad = False
-        for a in range(3 * n):
+        for a in range(2 * n):
             y[a] += dt / 6.0 * (k[0, a] + 2.0 * k[1, a] + 2.0 * k[2, a] + k[3, a])
             if not math.isfinite(y[a]):
                 return NOT_FINITE, i
-            if abs(y[a]) > bound:
+            if abs(y[a]) > bound[a]:
                 bad = True
+        if continuous:
+            for a in range(nz):
+                z[a] += dt / 6.0 * (kz[0, a] + 2.0 * kz[1, a] + 2.0 * kz[2, a] + kz[3, a])
         if bad:
-            for a in range(3 * n):
+            for a in range(2 * n):
                 X[i + 1, a] = y[a]
+            for a in range(nz):
+                Z[i + 1, a] = z[a]
             return OUT_OF_BOUND, i + 1
     return OK, n_steps
+
+
+# ---- the arm's dynamics as functions returning arrays (for laws: arm.jit) ----
+@njit(cache=True)
+def jit_M(q, p):
+    out = np.empty((N_JOINTS, N_JOINTS))
+    mass_matrix(q, p, out)
+    return out
+
+
+@njit(cache=True)
+def jit_C(q, qd, p):
+    out = np.empty((N_JOINTS, N_JOINTS))
+    coriolis_matrix(q, qd, p, out)
+    return out
+
+
+@njit(cache=True)
+def jit_G(q, p):
+    out = np.empty(N_JOINTS)
+    gravity(q, p, out)
+    return out
+
+
+@njit(cache=True)
+def jit_F(qd, p):
+    out = np.empty(N_JOINTS)
+    friction(qd, p, out)
+    return out
+
+
+@njit(cache=True)
+def jit_N(q, qd, p):
+    out = np.empty(N_JOINTS)
+    bias(q, qd, p, out)
+    return out
+
+
+@njit(cache=True)
+def jit_fk(q, p):
+    out = np.empty(FK_OUT)
+    fk(q, p, out)
+    return out
+
+
+@njit(cache=True)
+def jit_J(q, p):
+    out = np.empty((TASK_DIM, N_JOINTS))
+    jacobian(q, p, out)
+    return out
+
+
+@njit(cache=True)
+def jit_Jdot_qd(q, qd, p):
+    out = np.empty(TASK_DIM)
+    jdot_qdot(q, qd, p, out)
+    return out
+
+
+@njit(cache=True)
+def jit_inverse_dynamics(q, qd, qdd, p):
+    """tau = M(q) qdd + N(q, qd) in one pass (no matrix product call)."""
+    M = np.empty((N_JOINTS, N_JOINTS))
+    out = np.empty(N_JOINTS)
+    mass_bias(q, qd, p, M, out)
+    for i in range(N_JOINTS):
+        for j in range(N_JOINTS):
+            out[i] += M[i, j] * qdd[j]
+    return out

@@ -12,18 +12,28 @@
   divide ``Ts``; results are on the ``dt`` grid, so the behaviour *between*
   samples shows.
 
-Built-in controllers (:mod:`ctlib.controllers`) run in compiled code; a plain
-Python function ``tau = f(t, q, qd, ref)`` runs on a slower path.  A run
+The controller is a *law*, a plain Python function
+``tau = law(t, q, qd, q_d, qd_d, qdd_d, p)`` (:mod:`ctlib.controllers` has the
+book's, written the same way).  It is compiled with numba on first use and
+passed to the arm's compiled loop (:mod:`ctlib.simloop`) as a function, so
+the law a student writes runs at the same speed as the built-in ones.  A run
 that diverges stops and says when and why in ``result.status``.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from .codegen import compiled_loop
 from .controllers import Controller, gains_array
+from .jit import LawError, prepare
+
+#: Status codes of the loop (ctlib/simloop.py)
+LAW_SHAPE, LAW_NOT_FINITE = 4, 5
 
 __all__ = ["simulate", "simulate_many", "SimulationResult", "Reference"]
 
@@ -55,9 +65,16 @@ class SimulationResult:
     y, yd : (K, m) or None
         End-effector output h(q) and its velocity J q' (Cartesian controllers)
     eps : (K, n) integral of the error (PID), zeros otherwise
+    z : (K, nz) the law's state (its integrators first; empty for laws without state)
     status : str
         ``"ok"`` or why the run stopped (e.g. "diverged at t = 1.23 s: ...").
     sample_times : (S,) instants of the digital controller (empty if continuous)
+    cond : (K,) or None
+        Condition number of the Jacobian J(q) (Cartesian controllers)
+    warnings : list of str
+        Things the run noticed (e.g. a nearly singular Jacobian)
+    controller : str
+        The controller's name
     """
 
     t: np.ndarray
@@ -74,11 +91,49 @@ class SimulationResult:
     Ts: float | None = None
     y: np.ndarray | None = None
     yd: np.ndarray | None = None
+    z: np.ndarray | None = None
+    cond: np.ndarray | None = None
+    warnings: list = field(default_factory=list)
+    controller: str = ""
+    task_error: np.ndarray | None = None
+    compiled: bool = True
 
     @property
     def e(self):
-        """Tracking error: q_d - q, or y_d - y for a Cartesian controller."""
+        """Tracking error: q_d - q, or y_d - y for a Cartesian controller (4.7.2)."""
+        if self.task_error is not None:
+            return self.task_error
         return self.q_desired - (self.q if self.y is None else self.y)
+
+    @property
+    def label(self):
+        """The controller's name (for legends)."""
+        return self.controller
+
+    @property
+    def y_desired(self):
+        """The desired output y_d (the reference, for a Cartesian controller)."""
+        return self.q_desired
+
+    def position_error(self):
+        """|p_d - p| in m at each time (the (x, y) part of y_d - y; Cartesian runs)."""
+        d = self.q_desired[:, :2] - self.y[:, :2]
+        return np.hypot(d[:, 0], d[:, 1])
+
+    def max_position_error(self, after=0.0):
+        """Largest |p_d - p| (m) for t >= after (Cartesian runs)."""
+        sel = self.t >= after
+        return float(self.position_error()[sel].max()) if sel.any() else math.nan
+
+    def orientation_angle_error(self):
+        """phi_d - phi wrapped to (-pi, pi] (rad); for (x, y, phi) outputs."""
+        if self.y is None or self.y.shape[1] < 3:
+            raise ValueError("this run has no orientation output")
+        return (self.q_desired[:, 2] - self.y[:, 2] + np.pi) % (2 * np.pi) - np.pi
+
+    def message(self):
+        """Status and warnings as one line (empty when all is well)."""
+        return "; ".join(([] if self.ok else [self.status]) + list(self.warnings))
 
     @property
     def ed(self):
@@ -99,7 +154,9 @@ class SimulationResult:
         return float(np.sqrt(np.mean(self.e[sel] ** 2))) if sel.any() else math.nan
 
     def peak_torque(self):
-        return float(np.abs(self.tau).max())
+        """Largest |tau| over joints and time (N m)."""
+        finite = self.tau[np.isfinite(self.tau)]
+        return float(np.abs(finite).max()) if finite.size else math.nan
 
     def summary(self):
         """One line: status, max/RMS error and peak torque."""
@@ -200,9 +257,51 @@ def _plant_schedule(arm, plant_changes, dt):
     return np.ascontiguousarray(np.array(rows)), np.array(steps, dtype=np.int64)
 
 
-_STATUS = {1: "the state became infinite or NaN", 2: "the state exceeded the bound {bound:g}",
-           3: "the mass matrix stopped being positive definite",
-           4: "the Jacobian became singular (use damping > 0 near the workspace boundary)"}
+_STATUS = {1: "the state became infinite or NaN",
+           2: "the state left the bounds |q| <= {qb:g}, |qd| <= {vb:g} (pass bound= to change them)",
+           3: "the mass matrix stopped being positive definite"}
+
+#: Default limits of a run: |q| <= 100 rad (16 turns) and |qd| <= 1e4 rad/s.
+DEFAULT_BOUND = (100.0, 1e4)
+
+
+def _bound_vector(bound, n):
+    if bound is None:
+        bound = DEFAULT_BOUND
+    b = np.asarray(bound, dtype=float).ravel()
+    if b.size == 1:
+        b = np.repeat(b, 2)
+    if b.size == 2:
+        b = np.repeat(b, n)
+    if b.shape != (2 * n,) or not np.all(b > 0):
+        raise ValueError(f"bound must be positive: a number, (position, velocity) limits or "
+                         f"{2 * n} per-state limits, got {bound!r}")
+    return np.ascontiguousarray(b)
+
+
+def _as_controller(controller, params, n):
+    if isinstance(controller, Controller):
+        ctl = controller.bind(n)
+        if params is not None:
+            ctl = dataclasses.replace(ctl, params=params)
+        return ctl
+    if not callable(controller):
+        raise TypeError("controller must be a law (a function tau = law(t, q, qd, q_d, qd_d, "
+                        "qdd_d, p)) or a ctlib.controllers.Controller, got "
+                        f"{type(controller).__name__}")
+    return Controller(controller, () if params is None else params)
+
+
+def _announce_compilation(arm):
+    """Say so when the loop of ``arm`` is not in the disk cache yet (compiling takes seconds)."""
+    module = arm.structure
+    if "_compiled_run" in module.__dict__:
+        return
+    folder = Path(module.__file__).parent / "__pycache__"
+    stem = Path(module.__file__).stem
+    if not any(folder.glob(f"{stem}.run-*.nbi")):
+        print(f"ctlib: compiling the simulation loop for the {arm.name} (once per machine and "
+              "arm; about 5-10 s) ...", flush=True)
 
 
 # --------------------------------------------------------------------------
@@ -210,28 +309,29 @@ _STATUS = {1: "the state became infinite or NaN", 2: "the state exceeded the bou
 # --------------------------------------------------------------------------
 def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau_d=None,
              tau_max=None, hold_reference=False, method="rk4", plant_changes=None,
-             bound=1e6, rtol=1e-9, atol=1e-11):
+             bound=None, rtol=1e-9, atol=1e-11, params=None, jit=True):
     """Simulate ``arm`` (the plant) under ``controller`` following ``reference``.
 
     Parameters
     ----------
     arm : ctlib.arms.Arm
         The plant.  The controller's model may be another arm (mismatch).
-    controller : Controller or callable
-        A controller of :mod:`ctlib.controllers`, or ``tau = f(t, q, qd, ref)``
-        where ``ref`` is a :class:`Reference`.  A plain function is called at
-        every Runge-Kutta stage in continuous control (so it should keep no
-        state), and exactly once per sample when ``Ts`` is given (so a
-        digital controller written as a function may keep its own memory).
+    controller : callable or Controller
+        A law ``tau = law(t, q, qd, q_d, qd_d, qdd_d, p)`` (compiled on first
+        use, see :mod:`ctlib.jit`), or a :class:`ctlib.controllers.Controller`
+        (a law with its parameters and state, e.g. from
+        :func:`ctlib.controllers.computed_torque`).  The old form
+        ``tau = f(t, q, qd, ref)`` still runs, as plain Python.
     reference : path or None
         ``reference(t) -> (q_d, qd_d, qdd_d)`` (see :mod:`ctlib.paths`);
-        None means regulation to zero.
+        None means regulation to zero.  A Cartesian law takes a task-space path.
     t_final : float
         Length of the run in s.
     dt : float
         Runge-Kutta step T_R (also the output grid).
     Ts : float or None
         Sample period for digital control; must be a multiple of ``dt``.
+        With ``Ts`` the law runs once per sample and its torque is held.
     x0 : array (2n,) or None
         Initial state [q, qd]; default zero.
     tau_d : array (n,) or callable t -> (n,)
@@ -249,73 +349,123 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
         Parameter changes of the plant during the run, e.g.
         ``[(5.0, {"m2": 2.0})]`` for a payload picked up at t = 5 s
         (Problem 4.4-4).  The controller does not know about them.
-    bound : float
-        The run stops when any state component exceeds this in magnitude.
+    bound : float, (2,) or (2n,) or None
+        The run stops ("diverged") when a state leaves these limits; default
+        |q| <= 100 rad and |qd| <= 1e4 rad/s (:data:`DEFAULT_BOUND`).
+    params : array_like or None
+        The law's parameter vector ``p`` (replaces a Controller's own).
+    jit : bool
+        False runs the law and the loop as plain Python (slow; lets a law
+        print or stop in a debugger).
 
     Returns
     -------
     SimulationResult
+        A run that diverges, or whose law returns NaN, stops and says when
+        and why in ``status``.  A law that raises, or returns None or the
+        wrong shape, raises :class:`ctlib.jit.LawError` naming the law and
+        the time.
     """
     n = arm.n
     n_steps, m = _grid(t_final, dt, Ts)
-    is_builtin = isinstance(controller, Controller)
-    if not is_builtin and not callable(controller):
-        raise TypeError("controller must be a ctlib controller or a function "
-                        "tau = f(t, q, qd, ref)")
-    if is_builtin and controller.digital and Ts is None:
-        raise ValueError(f"{controller.name or 'this controller'} is digital: give the "
-                         "sample period Ts (e.g. Ts=0.005)")
+    ctl = _as_controller(controller, params, n)
+    if ctl.digital and Ts is None:
+        raise ValueError(f"{ctl.label} is digital: give the sample period Ts (e.g. Ts=0.005)")
     if method not in ("rk4", "adaptive"):
         raise ValueError(f"method must be 'rk4' or 'adaptive', not {method!r}")
     if method == "adaptive" and Ts is not None:
         raise ValueError("method='adaptive' is for continuous control; digital control "
                          "integrates with RK4 between samples")
-    cartesian = is_builtin and controller.kind == "cartesian_computed_torque"
-    if cartesian and (controller.model._module.TASK_DIM != n
-                      or controller.model._module.FK_SHAPE[1] != 1):
-        raise ValueError("Cartesian computed torque needs a square task: y = (x, y) for two "
-                         "joints or (x, y, phi) for three planar joints")
+    n_ref = n
+    if ctl.task_space:
+        n_ref = ctl.model.jacobian(np.zeros(ctl.model.n)).shape[0]
     x0 = np.zeros(2 * n) if x0 is None else np.asarray(x0, dtype=float).ravel()
     if x0.shape != (2 * n,):
         raise ValueError(f"x0 must be the flat state [q, qd] of length {2 * n}, got {x0.shape}")
-    t_half, ref = _reference_table(reference, n, n_steps, dt)
+    t_half, ref = _reference_table(reference, n_ref, n_steps, dt)
     tau_d_table = _disturbance_table(tau_d, n, t_half)
     tau_lim = np.full(n, np.inf) if tau_max is None else gains_array(tau_max, n, "tau_max")
     if np.any(tau_lim <= 0):
         raise ValueError(f"torque limits must be positive, got {tau_lim}")
     plant_p, plant_steps = _plant_schedule(arm, plant_changes, dt)
+    bounds = _bound_vector(bound, n)
+    p = np.ascontiguousarray(ctl.param_vector(Ts))
+    law = prepare(ctl.law, n, n_ref, p.size, ctl.n_state, jit=jit and method == "rk4")
 
     t = np.arange(n_steps + 1) * dt
-    X = np.zeros((n_steps + 1, 3 * n))
+    X = np.zeros((n_steps + 1, 2 * n))
+    Z = np.zeros((n_steps + 1, ctl.n_state))
     TAU = np.zeros((n_steps + 1, n))
-    fast = (is_builtin and method == "rk4"
-            and (controller.model is None or arm.same_structure(controller.model)))
-    with np.errstate(all="ignore"):
-        if fast:
-            code, last = _run_compiled(arm, controller, x0, n_steps, dt, m, ref, hold_reference,
-                                       tau_d_table, plant_p, plant_steps, tau_lim, bound, X, TAU)
-        elif method == "rk4":
-            code, last = _run_python(arm, controller, x0, n_steps, dt, m, ref, hold_reference,
-                                     tau_d_table, plant_p, plant_steps, tau_lim, bound, X, TAU)
-        else:
-            code, last = _run_adaptive(arm, controller, reference, x0, t, tau_d, plant_p,
-                                       plant_steps, tau_lim, bound, rtol, atol, X, TAU)
+    where = np.zeros(2)
+    X[0] = x0
+    Z[0] = ctl.state
     status = "ok"
-    if code != 0:
+    with np.errstate(all="ignore"):
+        if method == "adaptive":
+            code, last = _run_adaptive(arm, ctl, law, p, reference, x0, t, tau_d, plant_p,
+                                       plant_steps, tau_lim, bounds, rtol, atol, X, Z, TAU, n_ref)
+        else:
+            if law.compiled is not None:
+                _announce_compilation(arm)
+                loop, fn = compiled_loop(arm.structure), law.compiled
+            else:
+                loop, fn = arm.structure.run, law.python
+            try:
+                code, last = loop(fn, np.ascontiguousarray(x0), ctl.state.copy(), n_steps,
+                                  float(dt), int(m), ref, bool(hold_reference), tau_d_table,
+                                  plant_p, plant_steps, p, tau_lim, bool(ctl.anti_windup),
+                                  bounds, X, Z, TAU, where)
+            except LawError as exc:
+                raise LawError(f"{exc} (at t = {where[1]:.4g} s)") from None
+            except Exception as exc:
+                code, last, status = _law_failed(ctl, exc, int(where[0]), where[1])
+            code, last = int(code), int(last)
+    if code in (LAW_SHAPE,):
+        raise LawError(_shape_message(ctl, law, arm, X, Z, ref, p, last, dt, m, n_ref))
+    if code == LAW_NOT_FINITE:
+        status = (f"stopped at t = {last * dt:.4g} s: the law {ctl.label!r} returned a torque "
+                  "that is not finite (NaN or inf) while the state was finite")
+    elif code in _STATUS:
         status = (f"diverged at t = {last * dt:.4g} s: "
-                  + _STATUS[code].format(bound=bound))
+                  + _STATUS[code].format(qb=bounds[0], vb=bounds[n]))
     keep = slice(0, last + 1)
     sample_times = t[::m][: (last // m) + 1] if m else np.empty(0)
-    y = yd = None
-    if cartesian:
-        q, qd = X[keep, :n], X[keep, n:2 * n]
-        y = controller.model.fk(q)
-        yd = np.einsum("kij,kj->ki", controller.model.jacobian(q), qd)
-    return SimulationResult(
-        t=t[keep], q=X[keep, :n], qd=X[keep, n:2 * n], tau=TAU[keep], eps=X[keep, 2 * n:],
+    z = Z[keep]
+    eps = z[:, :n].copy() if ctl.n_state >= n else np.zeros((last + 1, n))
+    res = SimulationResult(
+        t=t[keep], q=X[keep, :n], qd=X[keep, n:2 * n], tau=TAU[keep], eps=eps,
         q_desired=ref[0:2 * last + 1:2, 0].copy(), qd_desired=ref[0:2 * last + 1:2, 1].copy(),
         qdd_desired=ref[0:2 * last + 1:2, 2].copy(), status=status,
-        sample_times=sample_times, dt=dt, Ts=Ts, y=y, yd=yd)
+        sample_times=sample_times, dt=dt, Ts=Ts, z=z, controller=ctl.label,
+        compiled=law.compiled is not None)
+    if ctl.task_space:
+        finish = ctl.options.get("finish")
+        if finish is not None:
+            finish(res, arm)
+    return res
+
+
+def _law_failed(ctl, exc, i, t):
+    """A law that raised at step i, time t: numerical failures end the run, others are bugs."""
+    if isinstance(exc, (np.linalg.LinAlgError, ZeroDivisionError)):
+        what = ctl.options.get("on_linalg_error", "")
+        return -1, max(i - 1, 0), (f"stopped at t = {t:.4g} s: the law {ctl.label!r} "
+                                   f"failed: {exc}{what}")
+    raise LawError(f"the law {ctl.label!r} raised {type(exc).__name__} at t = {t:.4g} s: "
+                   f"{exc}") from exc
+
+
+def _shape_message(ctl, law, arm, X, Z, ref, p, last, dt, m, n_ref):
+    n = arm.n
+    try:
+        out = law.python(last * dt, X[last, :n].copy(), X[last, n:].copy(), ref[2 * last, 0],
+                         ref[2 * last, 1], ref[2 * last, 2], p.copy(), Z[last].copy(),
+                         np.zeros(Z.shape[1]))
+        got = f"{np.shape(out)[0]} torque(s)"
+    except Exception:                           # the message matters more than the count
+        got = "a vector of the wrong length"
+    return (f"the law {ctl.label!r} returned {got} at t = {last * dt:.4g} s, but the "
+            f"{arm.name} has {n} joints: return tau of shape ({n},)")
 
 
 def simulate_many(jobs, workers=None):
@@ -344,138 +494,89 @@ def simulate_many(jobs, workers=None):
         return list(pool.map(lambda job: simulate(**job), jobs))
 
 
-_KIND = {"computed_torque": 0, "pd_gravity": 1, "independent_joint": 2,
-         "cartesian_computed_torque": 3}
+def _run_adaptive(arm, ctl, law, p, reference, x0, t, tau_d, plant_p, plant_steps, tau_lim,
+                  bounds, rtol, atol, X, Z, TAU, n_ref):
+    """Continuous control with scipy's LSODA (reference evaluated exactly).
 
+    The right-hand side stops the integration as soon as a state leaves
+    ``bounds`` (an unstable loop makes LSODA take ever smaller steps), and
+    after ``MAX_ADAPTIVE_SECONDS`` of computing.
+    """
+    import time
 
-def _run_compiled(arm, ctl, x0, n_steps, dt, m, ref, hold, tau_d, plant_p, plant_steps,
-                  tau_lim, bound, X, TAU):
-    kp, kv, ki = ctl.gains(arm.n)
-    p_model = (ctl.model.p if ctl.model is not None else arm.p)
-    vf = ctl.velocity_filter
-    vel_mode = 0 if vf is None else (1 if vf.error_filter else 2)
-    y0 = np.concatenate([x0, np.zeros(arm.n)])
-    code, last = arm._module.run(
-        y0, n_steps, float(dt), int(m), ref, bool(hold), tau_d, plant_p, plant_steps,
-        _KIND[ctl.kind], kp, kv, ki, np.ascontiguousarray(p_model, dtype=float), tau_lim,
-        bool(ctl.anti_windup), float(ctl.damping), vel_mode, float(vf.nu if vf else 0.0),
-        bool(vf.unit_gain if vf else False), bool(vf.initialise if vf else True),
-        float(vf.quantum if vf else 0.0), int(ctl.inner_every), float(bound), X, TAU)
-    return int(code), int(last)
-
-
-def _python_law(arm, ctl):
-    """f(t, q, qd, ref, eps) -> tau for built-in controllers and plain functions."""
-    if isinstance(ctl, Controller):
-        return lambda t, q, qd, ref, eps: ctl.torque(t, q, qd, ref, eps)
-    return lambda t, q, qd, ref, eps: np.broadcast_to(
-        np.asarray(ctl(t, q, qd, ref), dtype=float), (arm.n,))
-
-
-def _run_python(arm, ctl, x0, n_steps, dt, m, ref, hold, tau_d, plant_p, plant_steps,
-                tau_lim, bound, X, TAU):
-    """The same algorithm as ctlib.simloop.run, in plain numpy (slower)."""
-    n = arm.n
-    law = _python_law(arm, ctl)
-    integrate = isinstance(ctl, Controller) and ctl.has_integrator
-    anti_windup = isinstance(ctl, Controller) and ctl.anti_windup
-    y = np.concatenate([x0, np.zeros(n)])
-    tau = np.zeros(n)
-
-    def control(j, ys):
-        r = Reference(ref[j, 0], ref[j, 1], ref[j, 2])
-        tq = np.clip(law(j * dt / 2, ys[:n], ys[n:2 * n], r, ys[2 * n:]), -tau_lim, tau_lim)
-        return tq, np.abs(tq) >= tau_lim
-
-    def rhs(j, ys, tq, p_row):
-        qdd = arm.forward_dynamics(ys[:n], ys[n:2 * n], tq, tau_d[j], p=p_row)
-        return np.concatenate([ys[n:2 * n], qdd])
-
-    for i in range(n_steps + 1):
-        p_row = plant_p[np.searchsorted(plant_steps, i, side="right") - 1]
-        try:
-            if m and i % m == 0:
-                tau, sat = control(2 * i, y)
-                if integrate:
-                    y[2 * n:] += m * dt * np.where(anti_windup & sat, 0.0, ref[2 * i, 0] - y[:n])
-            elif not m:
-                tau, _ = control(2 * i, y)
-        except np.linalg.LinAlgError:
-            return 4, i
-        TAU[i], X[i] = tau, y
-        if i == n_steps:
-            break
-        ks = []
-        for stage, (frac, j) in enumerate(((0.0, 2 * i), (0.5, 2 * i + 1), (0.5, 2 * i + 1),
-                                           (1.0, 2 * i + 2))):
-            ys = y if stage == 0 else y + frac * dt * ks[-1]
-            jr = 2 * i if hold else j
-            try:
-                if m:
-                    tq, deps = tau, np.zeros(n)
-                else:
-                    tq, sat = control(jr, ys)
-                    deps = (np.where(anti_windup & sat, 0.0, ref[jr, 0] - ys[:n]) if integrate
-                            else np.zeros(n))
-            except np.linalg.LinAlgError:
-                return 4, i
-            try:
-                ks.append(np.concatenate([rhs(j, ys, tq, p_row), deps]))
-            except np.linalg.LinAlgError:
-                return 3, i
-        y = y + dt / 6 * (ks[0] + 2 * ks[1] + 2 * ks[2] + ks[3])
-        if not np.all(np.isfinite(y)):
-            return 1, i
-        if np.any(np.abs(y) > bound):
-            X[i + 1] = y
-            return 2, i + 1
-    return 0, n_steps
-
-
-def _run_adaptive(arm, ctl, reference, x0, t, tau_d, plant_p, plant_steps, tau_lim, bound,
-                  rtol, atol, X, TAU):
-    """Continuous control with scipy's LSODA (reference evaluated exactly)."""
     from scipy.integrate import solve_ivp
 
-    n = arm.n
-    law = _python_law(arm, ctl)
-    integrate = isinstance(ctl, Controller) and ctl.has_integrator
+    n, nz = arm.n, ctl.n_state
     dt = t[1] - t[0]
+    deadline = time.perf_counter() + MAX_ADAPTIVE_SECONDS
+
+    class Stop(Exception):
+        pass
 
     def ref_at(tt):
         if reference is None:
-            z = np.zeros(n)
-            return Reference(z, z, z)
-        qd_, qdd_, qddd_ = (np.broadcast_to(np.asarray(a, float), (n,)) for a in reference(tt))
-        return Reference(qd_, qdd_, qddd_)
+            zero = np.zeros(n_ref)
+            return zero, zero, zero
+        return tuple(np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), (n_ref,)))
+                     for a in reference(tt))
 
     def dist(tt):
         if tau_d is None:
             return np.zeros(n)
         return np.broadcast_to(np.asarray(tau_d(tt) if callable(tau_d) else tau_d, float), (n,))
 
-    def torque(tt, y):
+    def torque(tt, y, dz):
         r = ref_at(tt)
-        return np.clip(law(tt, y[:n], y[n:2 * n], r, y[2 * n:]), -tau_lim, tau_lim), r
+        out = law.python(tt, y[:n].copy(), y[n:2 * n].copy(), *r, p, y[2 * n:].copy(), dz)
+        if out.shape != (n,):
+            raise LawError(f"the law {ctl.label!r} returned {out.shape[0]} torque(s) at "
+                           f"t = {tt:.4g} s, but the {arm.name} has {n} joints")
+        tq = np.clip(out, -tau_lim, tau_lim)
+        if ctl.anti_windup:
+            dz[:min(n, nz)][np.abs(out[:min(n, nz)]) > tau_lim[:min(n, nz)]] = 0.0
+        return tq
 
     def f(tt, y):
+        if np.any(np.abs(y[:2 * n]) > bounds) or not np.all(np.isfinite(y)):
+            raise Stop(2 if np.all(np.isfinite(y)) else 1, tt)
+        if time.perf_counter() > deadline:
+            raise Stop(-2, tt)
         p_row = plant_p[np.searchsorted(plant_steps, int(round(tt / dt)), side="right") - 1]
-        tq, r = torque(tt, y)
-        qdd = arm.forward_dynamics(y[:n], y[n:2 * n], tq, dist(tt), p=p_row)
-        return np.concatenate([y[n:2 * n], qdd, (r.q - y[:n]) if integrate else np.zeros(n)])
+        dz = np.zeros(nz)
+        tq = torque(tt, y, dz)
+        try:
+            qdd = arm.forward_dynamics(y[:n], y[n:2 * n], tq, dist(tt), p=p_row)
+        except np.linalg.LinAlgError:
+            raise Stop(3, tt) from None
+        return np.concatenate([y[n:2 * n], qdd, dz])
 
-    def blow_up(tt, y):
-        return bound - np.max(np.abs(y))
-    blow_up.terminal = True
-
-    sol = solve_ivp(f, (t[0], t[-1]), np.concatenate([x0, np.zeros(n)]), method="LSODA",
-                    t_eval=t, rtol=rtol, atol=atol, events=blow_up)
+    try:
+        sol = solve_ivp(f, (t[0], t[-1]), np.concatenate([x0, ctl.state]), method="LSODA",
+                        t_eval=t, rtol=rtol, atol=atol)
+    except Stop as stop:
+        code, t_stop = stop.args
+        k = int(t_stop // dt)
+        if k >= 1:       # what was reached: integrate again up to there (cheap, it was fine)
+            part = solve_ivp(f, (t[0], t[k - 1]), np.concatenate([x0, ctl.state]),
+                             method="LSODA", t_eval=t[:k], rtol=rtol, atol=atol)
+            X[:k], Z[:k] = part.y.T[:, :2 * n], part.y.T[:, 2 * n:]
+        for i in range(max(k, 1)):
+            TAU[i] = torque(t[i], np.concatenate([X[i], Z[i]]), np.zeros(nz))
+        if code == -2:
+            code = 2
+        return code, max(k - 1, 0)
+    except Exception as exc:
+        if isinstance(exc, LawError):
+            raise
+        raise LawError(f"the law {ctl.label!r} raised {type(exc).__name__}: {exc}") from exc
     k = sol.y.shape[1]
-    X[:k] = sol.y.T
+    X[:k], Z[:k] = sol.y.T[:, :2 * n], sol.y.T[:, 2 * n:]
     for i in range(k):
-        TAU[i] = torque(t[i], X[i])[0]
-    if sol.status == 1:
-        return 2, k - 1
-    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+        TAU[i] = torque(t[i], sol.y[:, i], np.zeros(nz))
+    if sol.status != 0:
         return 1, max(k - 1, 0)
     return 0, len(t) - 1
+
+
+#: An adaptive run that computes longer than this (s) is stopped as diverging.
+MAX_ADAPTIVE_SECONDS = 20.0

@@ -1,6 +1,6 @@
 # test_cartesian.py - tests of ctlib.cartesian (Section 4.7 controllers)
-"""Cartesian CT, approximate CT and PD-gravity: the laws against the arm, the compiled
-kernel against ctlib.simulate, and the behaviour near singular Jacobians."""
+"""Cartesian CT, approximate CT and PD-gravity: the laws against the arm, compiled against
+plain Python, and the behaviour near singular Jacobians."""
 import math
 from types import SimpleNamespace
 
@@ -34,6 +34,15 @@ def controllers():
 
 
 # --- the laws, against the arm's own dynamics ------------------------------------------
+def torque(ctl, t, q, qd, path=CIRCLE):
+    return ctl.torque(t, q, qd, path(t))
+
+
+def errors(t, q, qd, path=CIRCLE):
+    y_d, yd_d, ydd_d = path(t)
+    J = ARM.jacobian(q)
+    return y_d - ARM.fk(q), yd_d - J @ qd, ydd_d, J
+
 
 def random_states(k, seed=3):
     rng = np.random.default_rng(seed)
@@ -47,7 +56,7 @@ def test_cartesian_ct_makes_the_cartesian_error_linear():
     kp, kv = np.array([100.0, 60.0]), np.array([20.0, 9.0])
     ctl = cartesian_computed_torque(ARM, CIRCLE, kp, kv)
     for t, q, qd in random_states(10):
-        qdd = ARM.forward_dynamics(q, qd, ctl(t, q, qd, None))
+        qdd = ARM.forward_dynamics(q, qd, torque(ctl, t, q, qd))
         y_d, yd_d, ydd_d = CIRCLE(t)
         J = kinematics.two_link_jacobian(*q, A, A)
         e = y_d - np.array(kinematics.two_link_fk(*q, A, A))
@@ -61,12 +70,12 @@ def test_damped_inverse_is_damped_pinv_and_approximate_uses_frozen_jacobian():
     damped = cartesian_computed_torque(ARM, CIRCLE, 100.0, 20.0, inverse="damped", damping=lam)
     approx = approximate_cartesian_computed_torque(ARM, CIRCLE, 100.0, 20.0, Q_CENTER)
     for t, q, qd in random_states(5):
-        e, ed, ydd_d, J = damped.errors(t, q, qd)
+        e, ed, ydd_d, J = errors(t, q, qd)
         a = ydd_d - ARM.jdot_qdot(q, qd) + 20.0 * ed + 100.0 * e
         expected = ARM.M(q) @ kinematics.damped_pinv(J, lam) @ a + ARM.N(q, qd)
-        np.testing.assert_allclose(damped(t, q, qd, None), expected, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(torque(damped, t, q, qd), expected, rtol=1e-12, atol=1e-10)
         C_hat = ARM.M(q) @ np.linalg.inv(ARM.jacobian(Q_CENTER))
-        np.testing.assert_allclose(approx(t, q, qd, None), C_hat @ a + ARM.N(q, qd),
+        np.testing.assert_allclose(torque(approx, t, q, qd), C_hat @ a + ARM.N(q, qd),
                                    rtol=1e-12, atol=1e-10)
 
 
@@ -74,10 +83,10 @@ def test_pd_gravity_forms():
     jt = cartesian_pd_gravity(ARM, CIRCLE, 400.0, 40.0)
     ident = cartesian_pd_gravity(ARM, CIRCLE, 400.0, 40.0, form="identity")
     for t, q, qd in random_states(5):
-        e, ed, _, J = jt.errors(t, q, qd)
+        e, ed, _, J = errors(t, q, qd)
         f = 40.0 * ed + 400.0 * e
-        np.testing.assert_allclose(jt(t, q, qd, None), J.T @ f + ARM.G(q), atol=1e-10)
-        np.testing.assert_allclose(ident(t, q, qd, None), f + ARM.G(q), atol=1e-10)
+        np.testing.assert_allclose(torque(jt, t, q, qd), J.T @ f + ARM.G(q), atol=1e-10)
+        np.testing.assert_allclose(torque(ident, t, q, qd), f + ARM.G(q), atol=1e-10)
 
 
 def test_task_error_orientation_is_4_7_19():
@@ -104,10 +113,10 @@ def test_task_error_refuses_pose_outputs():
         task_error(fake, np.zeros(6), np.zeros(6))
 
 
-# --- the compiled kernel against ctlib.simulate -----------------------------------------
+# --- the compiled law against the same law run as plain Python -------------------------
 
 @pytest.mark.parametrize("name", list(controllers()))
-def test_compiled_kernel_equals_simulate(name):
+def test_compiled_equals_python(name):
     ctl = controllers()[name]
     plant = ARM.with_params(m2=1.3, fv1=0.2, fv2=0.1)
     slow = simulate_cartesian(plant, ctl, 0.3, 0.005, X0, compiled=False)
@@ -120,7 +129,7 @@ def test_compiled_kernel_equals_simulate(name):
 
 
 @pytest.mark.parametrize("orientation", ["sin", "angle"])
-def test_compiled_kernel_three_link(orientation):
+def test_compiled_equals_python_three_link(orientation):
     path = stack_paths(ctlib.paths.circle((1.2, 0.8), 0.3), ctlib.paths.constant(0.5))
     ctl = cartesian_computed_torque(ARM3, path, 100.0, 20.0, orientation=orientation)
     x0 = np.r_[0.1, 1.2, -1.5, 0.0, 0.0, 0.0]
@@ -131,17 +140,14 @@ def test_compiled_kernel_three_link(orientation):
 
 
 @pytest.mark.parametrize("damping", [0.0, 0.2])
-def test_kernel_equals_the_simulators_own_cartesian_ct(damping):
-    """An independent implementation: ctlib.controllers.cartesian_computed_torque in simloop."""
-    if not hasattr(ctlib.controllers, "cartesian_computed_torque"):
-        pytest.skip("ctlib.controllers has no Cartesian computed torque")
+def test_controllers_cartesian_ct_is_the_same_law(damping):
     ref = ctlib.simulate(ARM, ctlib.controllers.cartesian_computed_torque(ARM, 100.0, 20.0, damping=damping),
                          CIRCLE, 1.0, dt=0.005, x0=X0)
     inverse = "damped" if damping else "exact"
     ours = simulate_cartesian(ARM, cartesian_computed_torque(ARM, CIRCLE, 100.0, 20.0, inverse=inverse,
                                                              damping=damping or 0.05), 1.0, 0.005, X0)
-    np.testing.assert_allclose(ours.q, ref.q, atol=1e-9)
-    np.testing.assert_allclose(ours.tau, ref.tau, atol=1e-6)
+    np.testing.assert_allclose(ours.q, ref.q, atol=1e-12)
+    np.testing.assert_allclose(ours.tau, ref.tau, atol=1e-9)
 
 
 def test_circle_tracked_in_cartesian_space():
@@ -149,26 +155,17 @@ def test_circle_tracked_in_cartesian_space():
     assert res.ok and res.max_position_error(2.0) < 1e-6
     assert res.position_error()[0] == pytest.approx(0.2, abs=1e-12)
     assert res.peak_torque() == pytest.approx(np.abs(res.tau).max())
-    assert "max |p_d - p|" in res.summary() and res.message() == ""
+    assert res.message() == "" and res.cond.shape == res.t.shape
 
 
 # --- singularities: flags, not crashes --------------------------------------------------
-
-def test_exact_inverse_at_a_singular_configuration_flags_instead_of_raising():
-    ctl = cartesian_computed_torque(ARM, CIRCLE, 100.0, 20.0)
-    tau = ctl(0.0, np.array([0.3, 0.0]), np.zeros(2), None)        # stretched: det J = 0
-    assert np.all(np.isnan(tau)) and ctl.singular_at == 0.0
-    assert ctl.max_condition > 1e12 and "J nearly singular" in ctl.warning_text()
-    assert "singular Jacobian" in ctl.warning_text()
-    ctl.reset()
-    assert ctl.singular_at is None and ctl.first_warning is None and ctl.warning_text() == ""
-
 
 @pytest.mark.parametrize("compiled", [True, False])
 def test_run_from_a_singular_start_stops_with_a_status(compiled):
     ctl = cartesian_computed_torque(ARM, CIRCLE, 100.0, 20.0)
     res = simulate_cartesian(ARM, ctl, 0.1, 0.005, np.zeros(4), compiled=compiled)
-    assert not res.ok and "singular Jacobian" in res.status and "inverse='damped'" in res.status
+    assert not res.ok and "singular Jacobian" in res.status and "damping > 0" in res.status
+    assert "t = 0 s" in res.status
     assert res.warnings and "cond(J)" in res.warnings[0]
 
 
@@ -214,7 +211,7 @@ def test_reach_message():
 
 def test_invalid_inputs_are_refused_with_messages():
     with pytest.raises(ValueError, match="law must be"):
-        cartesian.CartesianController("joint", ARM, CIRCLE, 1.0, 1.0)
+        cartesian.cartesian_law_controller(ARM, "joint", 1.0, 1.0)
     with pytest.raises(ValueError, match="damping > 0"):
         cartesian_computed_torque(ARM, CIRCLE, 1.0, 1.0, inverse="damped", damping=0.0)
     with pytest.raises(ValueError, match="coordinates"):
@@ -229,12 +226,3 @@ def test_invalid_inputs_are_refused_with_messages():
         cartesian_computed_torque(ARM, CIRCLE, [1.0, 2.0, 3.0], 1.0)
     with pytest.raises(ValueError, match="x0"):
         simulate_cartesian(ARM, cartesian_computed_torque(ARM, CIRCLE, 1.0, 1.0), 1.0, 0.01, np.zeros(3))
-
-
-def test_falls_back_to_the_slow_path_when_the_kernel_cannot_be_built(monkeypatch):
-    def broken(arm):
-        raise ImportError("cannot import name 'cholesky_solve'")
-
-    monkeypatch.setattr(cartesian, "_kernel", broken)
-    res = simulate_cartesian(ARM, cartesian_computed_torque(ARM, CIRCLE, 100.0, 20.0), 0.05, 0.005, X0)
-    assert res.ok and not res.compiled and "kernel unavailable" in res.warnings[-1]

@@ -60,19 +60,22 @@ def test_adaptive_agrees_with_rk4(arm, example_441):
     assert np.abs(res.q - example_441.q[: res.t.size]).max() < 1e-6
 
 
-def test_pid_and_pd_gravity_and_independent_match_python_path(arm):
-    for ctl in (C.computed_torque(arm.with_params(m2=1.5), 100, 20, ki=300.0),
-                C.pd_gravity(arm, 400, 40), C.independent_joint(400, 40, ki=100.0)):
-        fast = ctlib.simulate(arm, ctl, BOOK_REF, 0.5, dt=1e-3)
-        # the plain-function path has no integrator state: compare PD only
-        if ctl.has_integrator:
-            continue
-        slow = ctlib.simulate(arm, lambda t, q, qd, r, c=ctl: c.torque(t, q, qd, r), BOOK_REF,
-                              0.5, dt=1e-3)
-        assert np.abs(fast.q - slow.q).max() < 1e-12
+def test_every_law_compiled_equals_the_same_law_as_python(arm):
+    dig = C.digital_computed_torque(arm.with_params(m2=1.2), 100, 20, ki=50.0,
+                                    velocity_filter=C.VelocityFilter(nu=0.2, counts_per_rev=4096),
+                                    inner_every=2)
+    for ctl, Ts in ((C.computed_torque(arm.with_params(m2=1.5), 100, 20, ki=300.0), None),
+                    (C.pd_gravity(arm, 400, 40), None), (C.independent_joint(400, 40, ki=100.0), None),
+                    (C.computed_torque(arm, 100, 20, ki=300.0, anti_windup=True), None), (dig, 0.01)):
+        kw = dict(dt=1e-3, Ts=Ts, tau_max=30.0)
+        fast = ctlib.simulate(arm, ctl, BOOK_REF, 0.5, **kw)
+        slow = ctlib.simulate(arm, ctl, BOOK_REF, 0.5, jit=False, **kw)
+        assert fast.compiled and not slow.compiled
+        assert np.abs(fast.q - slow.q).max() < 1e-12, ctl.name
+        assert np.abs(fast.z - slow.z).max() < 1e-10, ctl.name
 
 
-def test_structurally_different_model_runs_on_python_path(arm):
+def test_structurally_different_model_runs(arm):
     polar_model = ctlib.arms.two_link_polar()      # a silly model, but it must run
     res = ctlib.simulate(arm, C.pd_gravity(polar_model, 100, 20), None, 0.05, dt=1e-3)
     assert res.t.size == 51
@@ -107,8 +110,7 @@ def test_routh_boundary_for_pid_computed_torque(arm):
     growing = ctlib.simulate(arm, C.computed_torque(arm, 100, 20, ki=2100), BOOK_REF, 10.0)
     assert stable.ok and np.abs(stable.e[-1000:]).max() < np.abs(stable.e[:1000]).max()
     assert np.abs(growing.e[-1000:]).max() > np.abs(growing.e[:1000]).max()
-    unstable = ctlib.simulate(arm, C.computed_torque(arm, 100, 20, ki=4000), BOOK_REF, 10.0,
-                              bound=50.0)
+    unstable = ctlib.simulate(arm, C.computed_torque(arm, 100, 20, ki=4000), BOOK_REF, 10.0)
     assert not unstable.ok and "diverged at t =" in unstable.status
 
 
@@ -193,11 +195,13 @@ def test_cartesian_computed_torque_tracks_the_circle():
     assert np.abs(res.e[res.t > 1.0]).max() < 1e-4             # Cartesian error, m
     p, _, _ = circle(res.t)
     assert np.allclose(arm.fk(res.q), res.y) and np.abs(res.y - p)[res.t > 1].max() < 1e-4
-    slow = ctlib.simulate(arm, lambda t, q, qd, r: ctl.torque(t, q, qd, r), circle, 0.3, x0=x0)
+    slow = ctlib.simulate(arm, ctl, circle, 0.3, x0=x0, jit=False)
     assert np.abs(slow.q - res.q[: slow.t.size]).max() < 1e-12
     with pytest.raises(ValueError, match="square task"):
-        ctlib.simulate(arm, C.cartesian_computed_torque(ctlib.arms.three_link_planar(), 1, 1),
-                       circle, 0.1)
+        C.cartesian_computed_torque(ctlib.arms.three_link_planar(task="xy"), 1, 1)
+    with pytest.raises(ValueError, match=r"expected \(201, 3\)"):   # (x, y, phi) needs 3
+        ctlib.simulate(arm3 := ctlib.arms.three_link_planar(),
+                       C.cartesian_computed_torque(arm3, 1, 1), circle, 0.1)
 
 
 def test_cartesian_near_the_boundary_needs_damping():

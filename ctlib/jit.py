@@ -1,0 +1,315 @@
+# ctlib/jit.py - compiling a control law written in plain Python
+"""Turn a control law written as a plain Python function into machine code.
+
+A law is a function of the measured state and the reference,
+
+* ``tau = law(t, q, qd, q_d, qd_d, qdd_d, p)``, or, with a state ``z`` it
+  declares (see :class:`ctlib.controllers.Controller`),
+* ``tau = law(t, q, qd, q_d, qd_d, qdd_d, p, z, dz)``,
+
+where ``p`` is the float vector of its parameters (gains), passed at run
+time.  :func:`prepare` compiles it with numba (``numba.njit``) the first time
+:func:`ctlib.simulate` meets it and keeps the result while the kernel lives,
+so moving a gain slider never compiles anything.  The arm's dynamics are
+available inside a law as ``arm.jit.M(q)``, ``arm.jit.N(q, qd)`` and so on.
+
+numba freezes the values of the global variables a law reads when it
+compiles the law.  :func:`prepare` remembers those values and compiles the
+law again when one of them has changed, so a changed global is never
+silently ignored.
+
+A law numba cannot compile runs as plain Python instead (the same
+simulation loop, interpreted; about a hundred times slower), after one
+:class:`LawCompileWarning` that names what numba refused and the line.
+"""
+from __future__ import annotations
+
+import inspect
+import re
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["LawError", "LawCompileWarning", "CompiledLaw", "prepare", "law_name", "arity"]
+
+
+class LawError(ValueError):
+    """A control law returned something unusable, or raised, during a simulation."""
+
+
+class LawCompileWarning(UserWarning):
+    """numba could not compile a law; it runs as plain Python (slowly)."""
+
+
+def law_name(func):
+    """The name a message uses for ``func``."""
+    return getattr(func, "__name__", None) or type(func).__name__
+
+
+def arity(func):
+    """Number of positional parameters of a law: 7 or 9 (4 for the old form f(t, q, qd, ref))."""
+    try:
+        params = inspect.signature(func).parameters.values()
+    except (TypeError, ValueError):
+        return None
+    kinds = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    return sum(1 for prm in params if prm.kind in kinds and prm.default is prm.empty)
+
+
+@dataclass
+class CompiledLaw:
+    """A law ready for the simulation loop.
+
+    Attributes
+    ----------
+    func : callable
+        The law as written.
+    compiled : numba function or None
+        The law with the loop's 9-argument signature, or None when it runs
+        as Python.
+    python : callable
+        The law with the 9-argument signature, as plain Python.
+    reason : str
+        Why it is not compiled ("" when it is).
+    """
+
+    func: object
+    compiled: object
+    python: object
+    reason: str = ""
+
+
+# ----------------------------------------------------------------- globals
+def _names(code):
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if inspect.iscode(const):
+            names |= _names(const)
+    return names
+
+
+def _snapshot(func):
+    """The values numba will freeze: globals the law names and its closure cells."""
+    code = getattr(func, "__code__", None)
+    if code is None:
+        return ()
+    glb = getattr(func, "__globals__", {})
+    items = [(k, glb[k]) for k in sorted(_names(code)) if k in glb]
+    for k, cell in zip(code.co_freevars, func.__closure__ or ()):
+        try:
+            items.append((k, cell.cell_contents))
+        except ValueError:                    # an empty cell
+            pass
+    return tuple((k, np.array(v, copy=True) if isinstance(v, np.ndarray) else v) for k, v in items)
+
+
+def _same(a, b):
+    if a is b:
+        return True
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.dtype == b.dtype
+                and a.shape == b.shape and np.array_equal(a, b, equal_nan=True))
+    if isinstance(a, (int, float, complex, bool, str, bytes, type(None))):
+        return type(a) is type(b) and (a == b or (a != a and b != b))
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    return False
+
+
+def _unchanged(old, new):
+    return len(old) == len(new) and all(k1 == k2 and _same(v1, v2)
+                                        for (k1, v1), (k2, v2) in zip(old, new))
+
+
+# ---------------------------------------------------------------- messages
+def _numba_reason(exc):
+    """One line from a numba typing error: what it refused, and where."""
+    text = str(exc)
+    what = ""
+    for line in text.splitlines():
+        line = line.strip()
+        if (not line or line.startswith(("Failed in", "During:", "- Resolution", "File", "^", ">"))
+                or "This error may have been caused" in line):
+            continue
+        what = re.sub(r"\x1b\[[0-9;]*m", "", line)
+        break
+    where = ""
+    found = re.findall(r'File "([^"]+)", line (\d+)', text)
+    if found:
+        lines = [ln for ln in text.splitlines() if ln.lstrip().startswith(">") or ln.startswith("    ")]
+        code = ""
+        for ln in text.splitlines():
+            s = ln.strip()
+            if s.startswith("<source") or not s:
+                continue
+            if re.match(r"^\d*\s*>", ln.strip()):
+                code = re.sub(r"^\d*\s*>\s*", "", s)
+        where = f" (line {found[-1][1]}{': ' + code if code else ''})"
+        del lines
+    return (what[:200] or type(exc).__name__) + where
+
+
+def _return_problem(name, rtype):
+    """A message for a return type the loop cannot use, or "" if it can be converted."""
+    from numba import types
+
+    if isinstance(rtype, types.NoneType):
+        return (f"the law {name!r} returns None (at every call, from t = 0 s): it has no "
+                "`return` statement, or one without a value; it must return the torque "
+                "vector tau")
+    if isinstance(rtype, types.Array):
+        if rtype.ndim != 1:
+            return (f"the law {name!r} returns a {rtype.ndim}-D array (at t = 0 s); it must "
+                    "return a vector of joint torques, shape (n,) -- e.g. use tau.ravel() or "
+                    "a 1-D expression")
+        return ""
+    if isinstance(rtype, (types.Number, types.Boolean)):
+        return ""
+    if isinstance(rtype, types.UniTuple) and isinstance(rtype.dtype, types.Number):
+        return ""
+    return (f"the law {name!r} returns {rtype} (at t = 0 s); it must return a numpy vector of "
+            "joint torques, shape (n,)")
+
+
+# ------------------------------------------------------------------ adapters
+def _adapter(disp, n_args, rtype):
+    """A function with the loop's signature that calls ``disp`` and returns a float64 vector."""
+    from numba import njit, types
+
+    from .codegen import law_signature
+
+    sig = law_signature()
+    exact = (isinstance(rtype, types.Array) and rtype.ndim == 1 and rtype.layout == "C"
+             and rtype.dtype == types.float64)
+    if exact and n_args == 9:
+        disp.compile(sig.args)
+        return disp
+    if isinstance(rtype, (types.Number, types.Boolean)):
+        def convert(r):
+            out = np.empty(1)
+            out[0] = r
+            return out
+    elif exact:
+        def convert(r):
+            return r
+    else:                                    # other layouts, dtypes, tuples of numbers
+        def convert(r):
+            out = np.empty(len(r))
+            for i in range(len(r)):
+                out[i] = r[i]
+            return out
+    convert = njit(convert)
+    if n_args == 9:
+        def adapter(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):
+            return convert(disp(t, q, qd, q_d, qd_d, qdd_d, p, z, dz))
+    else:
+        def adapter(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):
+            return convert(disp(t, q, qd, q_d, qd_d, qdd_d, p))
+    return njit(sig)(adapter)
+
+
+def _python(func, n_args):
+    """The law with the loop's signature, as plain Python returning a float vector."""
+    name = law_name(func)
+
+    def as_torque(r):
+        if r is None:
+            raise LawError(_return_problem_none(name))
+        r = np.asarray(r, dtype=float)
+        if r.ndim == 0:
+            r = r.reshape(1)
+        if r.ndim != 1:
+            raise LawError(f"the law {name!r} returned an array of shape {r.shape}; it must "
+                           "return a vector of joint torques, shape (n,)")
+        return r
+
+    if n_args == 9:
+        return lambda t, q, qd, a, b, c, p, z, dz: as_torque(func(t, q, qd, a, b, c, p, z, dz))
+    if n_args == 7:
+        return lambda t, q, qd, a, b, c, p, z, dz: as_torque(func(t, q, qd, a, b, c, p))
+    from .simulate import Reference
+
+    return lambda t, q, qd, a, b, c, p, z, dz: as_torque(func(t, q, qd, Reference(a, b, c)))
+
+
+def _return_problem_none(name):
+    return (f"the law {name!r} returned None: it has no `return` statement, or one without a "
+            "value; it must return the torque vector tau")
+
+
+# ------------------------------------------------------------------ prepare
+_CACHE = {}        # id(func) -> (func, snapshot, CompiledLaw)
+
+
+def prepare(func, n_joints, n_ref, n_params, n_state, jit=True):
+    """Compile ``func`` for the simulation loop, or explain why it runs as Python.
+
+    Parameters
+    ----------
+    func : callable
+        ``law(t, q, qd, q_d, qd_d, qdd_d, p)`` or ``law(..., p, z, dz)``;
+        the old form ``f(t, q, qd, ref)`` runs as Python.
+    n_joints, n_ref, n_params, n_state : int
+        Sizes of q, of the reference vectors, of p and of z (for messages).
+    jit : bool
+        False: do not compile (run as Python, e.g. to debug with print).
+
+    Returns
+    -------
+    CompiledLaw
+    """
+    name = law_name(func)
+    k = arity(func)
+    if k not in (4, 7, 9):
+        raise TypeError(f"the law {name!r} takes {k} positional arguments; a law is "
+                        "law(t, q, qd, q_d, qd_d, qdd_d, p) or, with a state, "
+                        "law(t, q, qd, q_d, qd_d, qdd_d, p, z, dz)")
+    if k == 9 and n_state == 0:
+        raise TypeError(f"the law {name!r} takes a state (z, dz) but none was declared: use "
+                        "ctlib.controllers.Controller(law, params, state=...)")
+    if k == 7 and n_state:
+        raise TypeError(f"a state of size {n_state} was declared, but the law {name!r} takes "
+                        "no state arguments (z, dz)")
+    python = _python(func, k)
+    if not jit or k == 4:
+        return CompiledLaw(func, None, python, "compiling was switched off" if not jit
+                           else "the form f(t, q, qd, ref) runs as Python")
+    snap = _snapshot(func)
+    hit = _CACHE.get(id(func))
+    if hit is not None and hit[0] is func and _unchanged(hit[1], snap):
+        return hit[2]
+    law = _compile(func, k, python)
+    _CACHE[id(func)] = (func, snap, law)
+    if len(_CACHE) > 256:                     # forget the oldest
+        del _CACHE[next(iter(_CACHE))]
+    return law
+
+
+def _compile(func, k, python):
+    from numba import njit, types
+    from numba.core import errors
+
+    name = law_name(func)
+    vec = types.float64[::1]
+    argtypes = (types.float64,) + (vec,) * (k - 1)
+    if isinstance(func, type(njit(lambda: 0))):     # already a numba dispatcher
+        disp = func
+        python = _python(func.py_func, k)
+    else:
+        disp = njit(func)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", errors.NumbaWarning)
+            disp.compile(argtypes)
+    except errors.NumbaError as exc:
+        reason = _numba_reason(exc)
+        warnings.warn(LawCompileWarning(
+            f"numba cannot compile the law {name!r}: {reason}; it runs as plain Python "
+            "instead (about 100 times slower)"), stacklevel=4)
+        return CompiledLaw(func, None, python, reason)
+    rtype = disp.overloads[argtypes].signature.return_type
+    problem = _return_problem(name, rtype)
+    if problem:
+        raise LawError(problem)
+    return CompiledLaw(func, _adapter(disp, k, rtype), python)
