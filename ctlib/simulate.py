@@ -18,14 +18,20 @@ that diverges stops and says when and why in ``result.status``.
 """
 from __future__ import annotations
 
+import hashlib
 import math
+import numbers
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .controllers import Controller, gains_array
+from .paths import DesiredPath
 
-__all__ = ["simulate", "simulate_many", "SimulationResult", "Reference"]
+__all__ = ["simulate", "simulate_many", "SimulationResult", "SimulationBatchError", "Reference",
+           "MAX_RUN_BYTES"]
 
 
 @dataclass(frozen=True)
@@ -110,16 +116,88 @@ class SimulationResult:
 # --------------------------------------------------------------------------
 # Input checking and preparation
 # --------------------------------------------------------------------------
+MAX_RUN_BYTES = 2 * 2**30
+"""Largest memory (bytes) one :func:`simulate` run may ask for; longer runs are refused."""
+
+_REFERENCE_CACHE_BYTES = 64 * 2**20     # memory budget of the reference-table cache
+_END_TOLERANCE = 5e-3                   # largest |n_steps dt - t_final| / t_final accepted
+
+
+def _number(value, name):
+    """``value`` as a float, or a TypeError naming ``name`` (bools and strings refused).
+
+    Python and NumPy reals are accepted; a float32/float16 is read through its
+    shortest decimal form, so ``np.float32(0.001)`` means 0.001, not 0.0010000000475.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
+    if isinstance(value, np.floating) and value.dtype.itemsize < 8:
+        return float(str(value))
+    return float(value)
+
+
+def _check_arguments(t_final, dt, Ts, x0, bound):
+    """Check the scalar arguments of :func:`simulate` and ``x0``; return them as floats.
+
+    Returns
+    -------
+    t_final, dt, Ts, bound : float (Ts may be None)
+
+    Raises
+    ------
+    TypeError
+        A time or the bound is not a real number (a string, a bool, ...), or
+        ``x0`` is not numeric.
+    ValueError
+        ``bound`` is not positive, or ``x0`` is not finite.
+    """
+    t_final = _number(t_final, "t_final (the length of the run in s)")
+    dt = _number(dt, "the step dt (in s)")
+    Ts = None if Ts is None else _number(Ts, "the sample period Ts (in s)")
+    bound = _number(bound, "bound (the largest allowed |state|)")
+    if not bound > 0:                                        # also refuses NaN
+        raise ValueError(f"bound must be positive (the run stops when |state| exceeds it), "
+                         f"got {bound!r}")
+    if x0 is not None:
+        try:
+            state = np.asarray(x0, dtype=float).ravel()
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"x0 must be the flat state [q, qd] of numbers, got {x0!r}") from err
+        bad = np.flatnonzero(~np.isfinite(state))
+        if bad.size:
+            raise ValueError(f"x0 must be finite, but x0[{bad[0]}] = {state[bad[0]]}; give the "
+                             "initial state [q, qd] in rad and rad/s")
+    return t_final, dt, Ts, bound
+
+
 def _grid(t_final, dt, Ts):
-    if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
+    """Number of RK4 steps and of steps per sample (0 if continuous).
+
+    Raises
+    ------
+    TypeError
+        A time is not a number.
+    ValueError
+        A time is not positive and finite, ``dt`` does not divide ``Ts``,
+        ``Ts > t_final``, or the run, ``n_steps = round(t_final / dt)`` steps,
+        would end more than 0.5 % away from ``t_final`` (e.g. 1.3 s with
+        dt = 0.2 s).  Closer than that, ``t_final`` is rounded to the grid
+        as it always was (a circle period 2 pi with dt = 1e-3 ends at 6.283 s;
+        sweeps such as ``section45.stability_map`` use dt = Ts / k for any Ts).
+    """
+    dt = _number(dt, "the step dt (in s)")
+    t_final = _number(t_final, "t_final (the length of the run in s)")
+    if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"the step dt must be a positive number of seconds, got {dt!r}")
     if not (t_final > 0 and math.isfinite(t_final)):
         raise ValueError(f"t_final must be a positive number of seconds, got {t_final!r}")
     if dt > t_final:
         raise ValueError(f"the step dt = {dt} s is longer than the run t_final = {t_final} s")
-    n_steps = int(round(t_final / dt))
     m = 0
     if Ts is not None:
+        Ts = _number(Ts, "the sample period Ts (in s)")
         if not (Ts > 0 and math.isfinite(Ts)):
             raise ValueError(f"the sample period Ts must be positive, got {Ts!r}")
         ratio = Ts / dt
@@ -129,64 +207,299 @@ def _grid(t_final, dt, Ts):
             raise ValueError(f"the Runge-Kutta step dt = {dt:g} s does not divide the sample "
                              f"period Ts = {Ts:g} s (Ts/dt = {ratio:.4g}); choose dt = Ts/k, "
                              f"e.g. {hint} s")
+        if Ts > t_final * (1 + 1e-9):
+            raise ValueError(f"the sample period Ts = {Ts:g} s is longer than the run t_final = "
+                             f"{t_final:g} s, so the controller would act only once, at t = 0; "
+                             "choose Ts <= t_final")
+    ratio = t_final / dt
+    n_steps = int(round(ratio))
+    if abs(n_steps * dt - t_final) > _END_TOLERANCE * t_final:
+        lo, hi = math.floor(ratio), math.ceil(ratio)
+        raise ValueError(f"t_final = {t_final:g} s is not a whole number of steps dt = {dt:g} s "
+                         f"(t_final/dt = {ratio:.6g}), so the run would not end at t_final; use "
+                         f"t_final = {lo * dt:.10g} or {hi * dt:.10g} s, or a dt that divides "
+                         "t_final")
     return n_steps, m
 
 
-_REFERENCE_CACHE = []          # (reference, n, n_steps, dt, t_half, table), newest last
+def _run_bytes(n, n_steps):
+    """Estimated peak memory (bytes) of a run of ``n_steps`` RK4 steps of an ``n``-joint arm.
+
+    Half-step grid (2 n_steps + 1 rows): reference table 3n, the arrays the
+    reference returns 3n, disturbance n, times 1.  Output grid (n_steps + 1
+    rows): X 3n, TAU n, times 1, the result's copies of the reference 3n.
+    """
+    return 8 * ((2 * n_steps + 1) * (7 * n + 1) + (n_steps + 1) * (7 * n + 1))
+
+
+def _size(n_bytes):
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes} bytes"
+
+
+def _check_memory(n, n_steps, dt):
+    """Refuse, before allocating anything, a run needing more than :data:`MAX_RUN_BYTES`.
+
+    Raises
+    ------
+    ValueError
+        Saying how much memory the run needs, the longest ``t_final`` at this
+        ``dt`` and the smallest ``dt`` for this ``t_final`` that fit.
+    """
+    need = _run_bytes(n, n_steps)
+    if need <= MAX_RUN_BYTES:
+        return
+    max_steps = max(1, int(MAX_RUN_BYTES // (need / n_steps)))
+    raise ValueError(
+        f"this run needs about {_size(need)} of memory ({n_steps:,} steps of dt = {dt:g} s for "
+        f"a {n}-joint arm), more than the limit of {_size(MAX_RUN_BYTES)} (MAX_RUN_BYTES in "
+        f"ctlib/simulate.py): shorten the run to t_final <= {max_steps * dt:.4g} s or use a "
+        f"larger step dt >= {n_steps * dt / max_steps:.3g} s")
+
+
+# Reference tables of ctlib.paths objects, keyed by a hash of the path's state (so a path
+# changed in place, or a new but equal path, is looked up by what it is now), n, n_steps
+# and dt.  Plain functions are never cached: they may read globals that change between
+# runs.  Bounded by _REFERENCE_CACHE_BYTES; least recently used first out.
+_REFERENCE_CACHE = OrderedDict()
+_REFERENCE_CACHE_LOCK = threading.Lock()
+
+
+def _state_bytes(value, out):
+    """Append a byte description of ``value`` to ``out``; False if it is not plain data."""
+    if value is None or isinstance(value, (bool, int, float, complex, str, np.generic)):
+        out.append(f"{type(value).__name__}:{value!r};".encode())
+    elif isinstance(value, np.ndarray):
+        if value.dtype.hasobject:
+            return False
+        out.append(f"ndarray:{value.dtype.str}:{value.shape};".encode())
+        out.append(np.ascontiguousarray(value).tobytes())
+    elif isinstance(value, (tuple, list)):
+        out.append(f"{type(value).__name__}:{len(value)}(".encode())
+        if not all(_state_bytes(v, out) for v in value):
+            return False
+        out.append(b")")
+    elif isinstance(value, DesiredPath) and type(value).__module__ == DesiredPath.__module__:
+        out.append(f"path:{type(value).__qualname__}{{".encode())
+        for name, v in sorted(vars(value).items()):
+            out.append(f"{name}=".encode())
+            if not _state_bytes(v, out):
+                return False
+        out.append(b"}")
+    else:
+        return False
+    return True
+
+
+def _reference_key(reference):
+    """Hash of a ctlib.paths object's state, or None for anything else (never cached).
+
+    A path of :mod:`ctlib.paths` is a pure function of its attributes (numbers
+    and arrays), so equal attributes give equal tables.  Subclasses defined
+    elsewhere and plain functions may depend on anything, so they get None.
+    """
+    if not (isinstance(reference, DesiredPath)
+            and type(reference).__module__ == DesiredPath.__module__):
+        return None
+    out = []
+    if not _state_bytes(reference, out):
+        return None
+    digest = hashlib.blake2b(digest_size=20)
+    for chunk in out:
+        digest.update(chunk)
+    return digest.digest()
 
 
 def _reference_table(reference, n, n_steps, dt):
     """(2 n_steps + 1, 3, n) table of q_d, qd_d, qdd_d on the half-step grid.
 
-    The last few tables are remembered (paths are immutable), so a dashboard
-    that re-simulates with the same reference does not evaluate it again.
+    Tables of :mod:`ctlib.paths` objects are remembered by the value of the
+    path (see :func:`_reference_key`), so a dashboard that re-simulates with
+    the same path does not evaluate it again, while a path changed in place
+    or a plain function (which may read globals) is always evaluated anew.
     """
-    for entry in _REFERENCE_CACHE:
-        if entry[0] is reference and entry[1:4] == (n, n_steps, dt):
-            return entry[4], entry[5]
+    key = _reference_key(reference)
+    if key is not None:
+        key = (key, n, n_steps, dt)
+        with _REFERENCE_CACHE_LOCK:
+            hit = _REFERENCE_CACHE.get(key)
+            if hit is not None:
+                _REFERENCE_CACHE.move_to_end(key)
+                return hit
     t_half, table = _evaluate_reference(reference, n, n_steps, dt)
-    if reference is not None:
-        _REFERENCE_CACHE.append((reference, n, n_steps, dt, t_half, table))
-        del _REFERENCE_CACHE[:-8]
+    size = t_half.nbytes + table.nbytes
+    if key is not None and size <= _REFERENCE_CACHE_BYTES:
+        with _REFERENCE_CACHE_LOCK:
+            _REFERENCE_CACHE[key] = (t_half, table)
+            total = sum(a.nbytes + b.nbytes for a, b in _REFERENCE_CACHE.values())
+            while total > _REFERENCE_CACHE_BYTES:
+                _, (a, b) = _REFERENCE_CACHE.popitem(last=False)
+                total -= a.nbytes + b.nbytes
     return t_half, table
 
 
+_PARTS = ("q_d", "qd_d", "qdd_d")
+
+
+def _reference_parts(parts, n, rows):
+    """Check what a reference returned for ``rows`` times; return (arrays, None) or (None, why)."""
+    if parts is None:
+        return None, ("the reference returned None; it must return three arrays (q_d, qd_d, "
+                      "qdd_d) -- is a `return` missing?")
+    try:
+        count = len(parts)
+    except TypeError:
+        count = None
+    if count != 3:
+        got = (type(parts).__name__ if count is None
+               else f"a {type(parts).__name__} of length {count}")
+        return None, f"the reference must return three arrays (q_d, qd_d, qdd_d), got {got}"
+    expected = (rows, n) if rows is not None else (n,)
+    arrays = []
+    for name, part in zip(_PARTS, parts):
+        try:
+            part = np.asarray(part, dtype=float)
+        except (TypeError, ValueError):
+            return None, f"the reference's {name} is not an array of numbers: {part!r}"
+        if n == 1 and part.shape == expected[:-1]:
+            part = part.reshape(expected)
+        if part.shape != expected:
+            where = f"for {rows} times" if rows is not None else "for one time t"
+            return None, (f"the reference gives {name} of shape {part.shape} {where}; "
+                          f"expected {expected} for a {n}-joint arm")
+        arrays.append(part)
+    return arrays, None
+
+
 def _evaluate_reference(reference, n, n_steps, dt):
+    """Evaluate ``reference`` on the half-step grid; see :func:`_reference_table`.
+
+    The reference is called once with the array of all times.  A plain
+    function written for one time (e.g. with ``math.sin`` or ``if t < 1``)
+    fails or returns the wrong shape then; it is called once per time instead.
+
+    Raises
+    ------
+    TypeError, ValueError
+        The reference is not callable, fails, returns None, not three arrays,
+        arrays of the wrong shape, or values that are not finite.
+    """
     t_half = np.arange(2 * n_steps + 1) * (dt / 2)
     table = np.zeros((t_half.size, 3, n))
     if reference is None:
         return t_half, table
     if not callable(reference):
-        raise TypeError("reference must be a path (callable t -> (q, qd, qdd)) or None")
-    parts = reference(t_half)
-    if len(parts) != 3:
-        raise ValueError("a reference must return three arrays (q, qd, qdd)")
-    for k, part in enumerate(parts):
-        part = np.asarray(part, dtype=float)
-        if part.shape == (t_half.size,) and n == 1:
-            part = part[:, None]
-        if part.shape != (t_half.size, n):
-            raise ValueError(f"the reference gives arrays of shape {part.shape} for "
-                             f"{t_half.size} times; expected ({t_half.size}, {n}) for a "
-                             f"{n}-joint arm")
-        table[:, k, :] = part
-    if not np.all(np.isfinite(table)):
-        raise ValueError("the reference is not finite everywhere on [0, t_final]")
-    return t_half, table
+        raise TypeError("reference must be a path (callable t -> (q, qd, qdd)) or None, got "
+                        f"{type(reference).__name__}")
+    is_path = isinstance(reference, DesiredPath)
+    failure = None
+    try:
+        parts = reference(t_half)
+    except (TypeError, ValueError) as err:
+        if is_path:
+            raise
+        failure = err
+    else:
+        arrays, problem = _reference_parts(parts, n, t_half.size)
+        if arrays is not None:
+            for k, part in enumerate(arrays):
+                table[:, k, :] = part
+            return t_half, _finite_reference(table, t_half)
+    if not is_path and _fill_reference_per_time(reference, n, t_half, table):
+        return t_half, _finite_reference(table, t_half)
+    if failure is not None:
+        kind = TypeError if isinstance(failure, TypeError) else ValueError
+        raise kind(f"the reference failed when called with the array of {t_half.size} times "
+                   f"(t of shape ({t_half.size},)): {type(failure).__name__}: {failure}; "
+                   "it must accept an array of times, or one time t and return three arrays "
+                   f"of shape ({n},)") from failure
+    raise ValueError(problem)
+
+
+def _fill_reference_per_time(reference, n, t_half, table):
+    """Call ``reference(t)`` for each time into ``table``; False if it does not work at t = 0."""
+    try:
+        first, _ = _reference_parts(reference(float(t_half[0])), n, None)
+    except Exception:          # not written for one time either: report the array call
+        return False
+    if first is None:
+        return False
+    table[0] = first
+    for j in range(1, t_half.size):
+        t = float(t_half[j])
+        try:
+            arrays, problem = _reference_parts(reference(t), n, None)
+        except (TypeError, ValueError) as err:
+            kind = TypeError if isinstance(err, TypeError) else ValueError
+            raise kind(f"the reference failed at t = {t:g} s: {type(err).__name__}: {err}") \
+                from err
+        if arrays is None:
+            raise ValueError(f"{problem} (at t = {t:g} s)")
+        table[j] = arrays
+    return True
+
+
+def _finite_reference(table, t_half):
+    bad = ~np.isfinite(table)
+    if bad.any():
+        j, k, i = (int(v[0]) for v in np.nonzero(bad))
+        raise ValueError(f"the reference is not finite everywhere on [0, t_final]: "
+                         f"{_PARTS[k]}[{i}] = {table[j, k, i]} at t = {t_half[j]:g} s")
+    return table
 
 
 def _disturbance_table(tau_d, n, t_half):
+    """(2 n_steps + 1, n) disturbance torque on the half-step grid.
+
+    ``tau_d`` is None, a scalar (every joint), an array of shape (n,), or a
+    function of t -- vectorised (array of times -> (M, n)) or for one time
+    (t -> scalar or (n,)), called per time if the vectorised call fails.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Naming tau_d and the expected shape (n,).
+    """
+    rows = t_half.size
+    accepted = f"a scalar or an array of shape ({n},) (one torque per joint of this {n}-joint arm)"
     if tau_d is None:
-        return np.zeros((t_half.size, n))
+        return np.zeros((rows, n))
     if callable(tau_d):
+        table = None
         try:
-            table = np.asarray(tau_d(t_half), dtype=float)
-            if table.shape != (t_half.size, n):
-                raise ValueError
-        except (ValueError, TypeError):
-            table = np.array([np.broadcast_to(np.asarray(tau_d(t), float), (n,)) for t in t_half])
+            out = np.asarray(tau_d(t_half), dtype=float)
+        except (TypeError, ValueError):
+            out = None
+        if out is not None and out.shape == (rows, n):
+            table = out
+        elif out is not None and n == 1 and out.shape == (rows,):
+            table = out[:, None]
+        if table is None:
+            table = np.empty((rows, n))
+            for j, t in enumerate(t_half):
+                try:
+                    value = np.asarray(tau_d(float(t)), dtype=float)
+                except (TypeError, ValueError) as err:
+                    kind = TypeError if isinstance(err, TypeError) else ValueError
+                    raise kind(f"the disturbance tau_d(t) failed at t = {t:g} s: "
+                               f"{type(err).__name__}: {err}; it must return {accepted}") \
+                        from err
+                if value.shape not in ((), (1,), (n,)):
+                    raise ValueError(f"the disturbance tau_d(t) must return {accepted}, got "
+                                     f"shape {value.shape} at t = {t:g} s")
+                table[j] = value
     else:
-        table = np.broadcast_to(np.asarray(tau_d, dtype=float), (t_half.size, n)).copy()
+        try:
+            value = np.asarray(tau_d, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"the disturbance tau_d must be {accepted} or a function of t, "
+                            f"got {tau_d!r}") from err
+        if value.shape not in ((), (1,), (n,)):
+            raise ValueError(f"the disturbance tau_d must be {accepted} or a function of t, "
+                             f"got shape {value.shape}")
+        table = np.broadcast_to(value, (rows, n)).copy()
     if not np.all(np.isfinite(table)):
         raise ValueError("the disturbance tau_d is not finite")
     return np.ascontiguousarray(table)
@@ -227,7 +540,8 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
         ``reference(t) -> (q_d, qd_d, qdd_d)`` (see :mod:`ctlib.paths`);
         None means regulation to zero.
     t_final : float
-        Length of the run in s.
+        Length of the run in s, rounded to a whole number of steps ``dt``
+        (refused if that moves the end by more than 0.5 %).
     dt : float
         Runge-Kutta step T_R (also the output grid).
     Ts : float or None
@@ -256,8 +570,10 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
     -------
     SimulationResult
     """
+    t_final, dt, Ts, bound = _check_arguments(t_final, dt, Ts, x0, bound)
     n = arm.n
     n_steps, m = _grid(t_final, dt, Ts)
+    _check_memory(n, n_steps, dt)
     is_builtin = isinstance(controller, Controller)
     if not is_builtin and not callable(controller):
         raise TypeError("controller must be a ctlib controller or a function "
@@ -318,6 +634,30 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
         sample_times=sample_times, dt=dt, Ts=Ts, y=y, yd=yd)
 
 
+class SimulationBatchError(RuntimeError):
+    """Some runs of :func:`simulate_many` failed; the others are kept.
+
+    Raised after every job has finished.  The message names each failed job
+    (its index in ``jobs``) and its error; the exception of the first failed
+    job is also the ``__cause__``.
+
+    Attributes
+    ----------
+    results : list of SimulationResult or None
+        In the order of the jobs; None for each failed job.
+    errors : dict of int -> Exception
+        Index of each failed job -> the exception it raised.
+    """
+
+    def __init__(self, results, errors):
+        self.results = results
+        self.errors = errors
+        jobs = "; ".join(f"job {i}: {type(err).__name__}: {err}" for i, err in sorted(errors.items()))
+        super().__init__(f"{len(errors)} of {len(results)} simulations failed -- {jobs} "
+                         "(the other results are in .results, None for the failed jobs; "
+                         "the exceptions in .errors)")
+
+
 def simulate_many(jobs, workers=None):
     """Run several simulations, in parallel threads, for sweeps and stability maps.
 
@@ -332,16 +672,43 @@ def simulate_many(jobs, workers=None):
     Returns
     -------
     list of SimulationResult, in the order of ``jobs``.
+
+    Raises
+    ------
+    SimulationBatchError
+        If any job raised (a bad argument, a missing one, a job that is not a
+        dict, ...): after all jobs have run, carrying the results of the
+        others (``.results``, None for the failed jobs) and the errors
+        (``.errors``, by job index).
+    ValueError
+        ``workers`` is not a positive whole number.
     """
     import os
     from concurrent.futures import ThreadPoolExecutor
 
+    if workers is not None and (isinstance(workers, (bool, np.bool_))
+                                or not isinstance(workers, numbers.Integral) or workers < 1):
+        raise ValueError(f"workers must be a positive whole number of threads or None, "
+                         f"got {workers!r}")
     jobs = list(jobs)
     workers = workers or os.cpu_count() or 1
+
+    def run(job):
+        try:
+            return simulate(**job), None
+        except Exception as err:          # reported, with its job index, once all have run
+            return None, err
+
     if workers == 1 or len(jobs) < 2:
-        return [simulate(**job) for job in jobs]
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(lambda job: simulate(**job), jobs))
+        outcomes = [run(job) for job in jobs]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            outcomes = list(pool.map(run, jobs))
+    results = [result for result, _ in outcomes]
+    errors = {i: err for i, (_, err) in enumerate(outcomes) if err is not None}
+    if errors:
+        raise SimulationBatchError(results, errors) from errors[min(errors)]
+    return results
 
 
 _KIND = {"computed_torque": 0, "pd_gravity": 1, "independent_joint": 2,
