@@ -233,6 +233,7 @@ def _run_bytes(n, n_steps):
 
 
 def _size(n_bytes):
+    """``n_bytes`` in readable units, e.g. "3.27 TiB"."""
     for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if n_bytes >= scale:
             return f"{n_bytes / scale:.3g} {unit}"
@@ -442,6 +443,7 @@ def _fill_reference_per_time(reference, n, t_half, table):
 
 
 def _finite_reference(table, t_half):
+    """``table`` if all finite, else a ValueError naming the first bad entry and its time."""
     bad = ~np.isfinite(table)
     if bad.any():
         j, k, i = (int(v[0]) for v in np.nonzero(bad))
@@ -652,7 +654,8 @@ class SimulationBatchError(RuntimeError):
     def __init__(self, results, errors):
         self.results = results
         self.errors = errors
-        jobs = "; ".join(f"job {i}: {type(err).__name__}: {err}" for i, err in sorted(errors.items()))
+        jobs = "; ".join(f"job {i}: {type(err).__name__}: {err}"
+                         for i, err in sorted(errors.items()))
         super().__init__(f"{len(errors)} of {len(results)} simulations failed -- {jobs} "
                          "(the other results are in .results, None for the failed jobs; "
                          "the exceptions in .errors)")

@@ -110,7 +110,8 @@ def test_memory_limit_is_a_module_constant(arm, ctl, monkeypatch):
 
 # --- 3. clear messages -----------------------------------------------------------------------
 
-@pytest.mark.parametrize("tau_d, shape", [([1.0, 2.0, 3.0], r"\(3,\)"), (np.ones((2, 1)), r"\(2, 1\)")])
+@pytest.mark.parametrize("tau_d, shape", [([1.0, 2.0, 3.0], r"\(3,\)"),
+                                          (np.ones((2, 1)), r"\(2, 1\)")])
 def test_disturbance_of_the_wrong_shape(arm, ctl, tau_d, shape):
     with pytest.raises(ValueError, match=r"tau_d must be a scalar or an array of shape \(2,\) "
                                          rf".*2-joint arm.*got shape {shape}"):
