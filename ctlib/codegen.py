@@ -19,35 +19,113 @@ vector of the chain's parameters (masses, lengths, g, friction) in the order
 of ``PARAMS``; numerical values are passed at run time, so a payload change
 or a model mismatch needs no new code.
 
-The module lives in a cache folder (``$CTLIB_CACHE_DIR``, default
-``~/.cache/ctlib``) under a name made from a hash of the chain description,
-so the derivation itself is also done only once per arm.
+The module lives in a cache folder (:func:`cache_dir`: ``$CTLIB_CACHE_DIR``,
+default ``~/.cache/ctlib``) under a name made from a hash of the chain
+description and of the ctlib files that write the code, so the derivation
+itself is also done only once per arm and an edit of ctlib regenerates it.
+A damaged cached file is deleted and generated again (:func:`load_module`).
 """
 from __future__ import annotations
 
 import hashlib
 import importlib.util
+import io
 import os
+import pickletools
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["cache_dir", "load_module", "generate_source", "CODEGEN_VERSION"]
+__all__ = ["cache_dir", "load_module", "generate_source", "write_generated", "CacheWarning",
+           "CODEGEN_VERSION"]
 
 #: Bump when the generated code changes shape (invalidates the cache).
 CODEGEN_VERSION = "2"
 
+#: The files of ctlib whose text shapes the generated code; all are hashed into
+#: the cache key, so editing any of them regenerates every arm's module.
+_KEY_SOURCES = ("codegen.py", "symbolic.py", "simloop.py")
+
+#: Last line of every generated module: the SHA-256 of the text above it.
+_SEAL = "# ctlib-sha256: "
+
+
+class CacheWarning(UserWarning):
+    """The cache of generated code was repaired or moved; the message says how."""
+
 
 def cache_dir() -> Path:
-    """Folder for generated modules: ``$CTLIB_CACHE_DIR`` or ``~/.cache/ctlib``."""
+    """Folder for generated modules, created if needed.
+
+    ``$CTLIB_CACHE_DIR``, else ``$XDG_CACHE_HOME/ctlib`` or ``~/.cache/ctlib``.
+    When that folder cannot be created or written to (a read-only file
+    system, or a file in the way), a private per-user folder in the
+    temporary directory, ``ctlib-<uid>``, is used instead and a
+    :class:`CacheWarning` says so.
+
+    Raises
+    ------
+    OSError
+        When neither folder can be used.
+    """
     env = os.environ.get("CTLIB_CACHE_DIR")
     if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "ctlib"
+        wanted = Path(env)
+    else:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        wanted = Path(base) / "ctlib"
+    problem = _unusable(wanted, 0o755)
+    if problem is None:
+        return wanted
+    user = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "user")
+    fallback = Path(tempfile.gettempdir()) / f"ctlib-{user}"
+    fallback_problem = _unusable(fallback, 0o700)
+    if fallback_problem is None and hasattr(os, "getuid") and fallback.stat().st_uid != os.getuid():
+        fallback_problem = "belongs to another user"        # never import code others can plant
+    if fallback_problem is not None:
+        raise OSError(f"no usable ctlib cache folder: {wanted} {problem}, and {fallback} "
+                      f"{fallback_problem}; set CTLIB_CACHE_DIR to a writable folder")
+    warnings.warn(f"ctlib cache folder {wanted} {problem}; using {fallback} instead "
+                  "(set CTLIB_CACHE_DIR to choose another)", CacheWarning, stacklevel=2)
+    return fallback
+
+
+def _unusable(folder, mode):
+    """None if ``folder`` is (or could be made) a writable folder, else what is wrong with it."""
+    if folder.exists() and not folder.is_dir():
+        return "is a file, not a folder"
+    if not folder.exists():
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            folder.chmod(mode)
+        except OSError as exc:
+            return f"cannot be created ({exc.strerror or exc})"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return "is not writable"
+    return None
+
+
+def write_generated(path, text):
+    """Write ``text`` to ``path`` atomically, readable by all users (mode 0644).
+
+    The text goes to a temporary file in the same folder first and then
+    replaces ``path`` in one step, so two kernels writing the same module
+    never leave a half-written file.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.chmod(tmp, 0o644)              # mkstemp makes 0600: other users could not read it
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 class _Printer(PythonCodePrinter):
@@ -182,37 +260,122 @@ def mass_bias(q, qd, p, out, out2):
 """
 
 
+def _source_bytes(name):
+    """The text of ctlib's file ``name`` (read for the cache key)."""
+    return Path(__file__).with_name(name).read_bytes()
+
+
 def _key(chain) -> str:
-    text = f"{CODEGEN_VERSION}|{sys.version_info[:2]}|{chain.key()}"
-    text += "|" + hashlib.sha256(Path(__file__).with_name("simloop.py").read_bytes()).hexdigest()
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
+    """Cache key: the chain, the Python version and every file in ``_KEY_SOURCES``."""
+    h = hashlib.sha256(f"{CODEGEN_VERSION}|{sys.version_info[:2]}|{chain.key()}".encode())
+    for name in _KEY_SOURCES:
+        h.update(f"|{name}|".encode() + hashlib.sha256(_source_bytes(name)).digest())
+    return h.hexdigest()[:20]
 
 
 def load_module(chain, derive):
     """Import the generated module of ``chain``; derive and write it if needed.
+
+    A cached module that is damaged (truncated, emptied, edited: its last
+    line, a SHA-256 of the text, does not match) or does not import is
+    deleted and generated again; so is a damaged numba cache file of it
+    (``__pycache__/arm_<key>.*.nbi`` / ``.nbc``, which numba would fail to
+    unpickle at the first call).  Each repair is reported by one
+    :class:`CacheWarning` naming the file.
 
     Parameters
     ----------
     chain : ctlib.symbolic.Chain
     derive : callable
         ``derive(chain) -> Dynamics``; called only when the module is not
-        cached yet.
+        cached yet (or was damaged).
     """
     key = _key(chain)
-    folder = cache_dir()
-    path = folder / f"arm_{key}.py"
-    if not path.exists():
-        source = generate_source(derive(chain))
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(source)
-        os.replace(tmp, path)           # atomic: two kernels may race
     name = f"ctlib_generated_arm_{key}"
     if name in sys.modules:
         return sys.modules[name]
+    path = cache_dir() / f"arm_{key}.py"
+    if not path.exists():
+        write_generated(path, _sealed(generate_source(derive(chain))))
+    try:
+        return _import(name, path)
+    except _Damaged as exc:
+        for f in _numba_files(path):     # compiled from the damaged text: stale
+            f.unlink(missing_ok=True)
+        path.unlink(missing_ok=True)
+        warnings.warn(f"ctlib cache: {path} was damaged ({exc}); deleted and generated again",
+                      CacheWarning, stacklevel=2)
+    write_generated(path, _sealed(generate_source(derive(chain))))
+    try:
+        return _import(name, path)
+    except _Damaged as exc:
+        raise RuntimeError(f"the module just generated at {path} does not load ({exc})") from None
+
+
+class _Damaged(Exception):
+    """A cached generated module that must be regenerated."""
+
+
+def _sealed(source):
+    """``source`` with a last line holding the SHA-256 of everything before it."""
+    source = source if source.endswith("\n") else source + "\n"
+    return f"{source}{_SEAL}{hashlib.sha256(source.encode()).hexdigest()}\n"
+
+
+def _import(name, path):
+    """Import the generated module at ``path`` after checking it and its numba cache."""
+    body, seal, digest = path.read_text(encoding="utf-8", errors="replace").rpartition(_SEAL)
+    if not seal or digest != hashlib.sha256(body.encode()).hexdigest() + "\n":
+        raise _Damaged("its checksum line is missing or does not match")
+    _drop_damaged_numba_files(path)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+        if not hasattr(module, "PARAMS"):
+            raise _Damaged("it defines no PARAMS")
+    except SyntaxError as exc:
+        del sys.modules[name]
+        raise _Damaged(f"SyntaxError: {exc.msg}, line {exc.lineno}") from None
+    except BaseException:
+        del sys.modules[name]
+        raise
     return module
+
+
+def _numba_files(path):
+    """numba's cache files of the module at ``path`` (its default place, ``__pycache__``)."""
+    return sorted((path.parent / "__pycache__").glob(f"{path.stem}.*.nb[ic]"))
+
+
+def _drop_damaged_numba_files(path):
+    """Delete numba cache files of ``path`` that are not complete pickles, with a warning.
+
+    numba's index (``.nbi``) is two pickles in a row, a data file (``.nbc``)
+    one; a truncated, emptied or overwritten file makes numba raise
+    ``UnpicklingError``/``EOFError`` at the first call of the function.  The
+    check reads the pickle opcodes without executing them.  Once the file
+    is deleted, numba compiles that function again and saves it.
+    """
+    damaged = []
+    for f in _numba_files(path):
+        try:
+            data = f.read_bytes()
+        except OSError:
+            continue                    # unreadable: numba uses its own per-user cache then
+        stream = io.BytesIO(data)
+        try:
+            for _ in range(2 if f.suffix == ".nbi" else 1):
+                for _op in pickletools.genops(stream):
+                    pass
+            complete = stream.tell() == len(data)
+        except Exception:                  # unknown opcode, truncated stream, ...
+            complete = False
+        if not complete:
+            f.unlink(missing_ok=True)
+            damaged.append(f.name)
+    if damaged:
+        warnings.warn(f"ctlib cache: damaged numba cache file(s) {', '.join(damaged)} in "
+                      f"{path.parent / '__pycache__'} deleted; compiled again on first use",
+                      CacheWarning, stacklevel=4)
