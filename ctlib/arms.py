@@ -16,6 +16,9 @@ with ``N = C qd + F + G``.
 """
 from __future__ import annotations
 
+import math
+import re
+
 import numpy as np
 import sympy as sp
 
@@ -28,6 +31,34 @@ def _as_array(x, tail_ndim=1):
     return np.ascontiguousarray(np.asarray(x, dtype=float))
 
 
+#: What a parameter must be, by name: (pattern, test, description).  Every
+#: value must also be a finite number; other names need nothing more.
+PARAMETER_RULES = (
+    (r"m\d+", lambda x: x >= 0, "a mass >= 0 in kg"),
+    (r"a\d+", lambda x: x > 0, "a positive link length in m"),
+    (r"f[vd]\d+", lambda x: x >= 0, "a friction coefficient >= 0"),
+    (r"g", lambda x: True, "a finite gravity constant in m/s^2"),
+)
+
+
+def _parameter_value(name, value, arm_name):
+    """``value`` of parameter ``name`` as a float; ValueError if it is physically impossible."""
+    try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"parameter {name} of {arm_name} must be a number, got {value!r}") from None
+    for pattern, test, what in PARAMETER_RULES:
+        if re.fullmatch(pattern, name):
+            if not (math.isfinite(x) and test(x)):
+                raise ValueError(f"{name} of {arm_name} must be {what}, got {x:g}")
+            return x
+    if not math.isfinite(x):
+        raise ValueError(f"parameter {name} of {arm_name} must be a finite number, got {x:g}")
+    return x
+
+
 class Arm:
     """A serial arm: symbolic model, compiled functions and parameter values.
 
@@ -36,23 +67,36 @@ class Arm:
     chain : ctlib.symbolic.Chain
     values : dict, optional
         Numerical values for the chain's parameter symbols, by name; missing
-        ones are taken from ``chain.values``.
+        ones are taken from ``chain.values``.  They are checked by name
+        (:data:`PARAMETER_RULES`): masses ``m1, m2, ...`` >= 0, lengths
+        ``a1, a2, ...`` > 0, friction ``fv*``, ``fd*`` >= 0, all finite.
+
+    Raises
+    ------
+    ValueError
+        For an unknown, missing, non-numeric or physically impossible value,
+        naming the parameter and the value.
     """
 
     def __init__(self, chain, values=None, _module=None):
+        if values is not None and not hasattr(values, "items"):
+            raise ValueError(f"values must be a dict of parameter values by name, got {values!r}")
         self.chain = chain
         self._module = _module or codegen.load_module(chain, symbolic.derive)
         self.param_names = list(self._module.PARAMS)
-        merged = {str(k): v for k, v in chain.values.items()}
-        merged.update(values or {})
-        unknown = set(merged) - set(self.param_names)
-        if unknown and values and set(values) & unknown:
-            raise ValueError(f"unknown parameter(s) {sorted(set(values) & unknown)} for "
+        given = {str(k): v for k, v in (values or {}).items()}
+        unknown = sorted(set(given) - set(self.param_names))
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {unknown} for "
                              f"{chain.name}; its parameters are {self.param_names}")
+        merged = {str(k): v for k, v in chain.values.items()}
+        merged.update(given)
+        checked = {k: _parameter_value(k, merged[k], chain.name)
+                   for k in self.param_names if k in merged}
         missing = [k for k in self.param_names if k not in merged]
         if missing:
             raise ValueError(f"no value given for parameter(s) {missing} of {chain.name}")
-        self.values = {k: float(merged[k]) for k in self.param_names}
+        self.values = checked
         self.p = np.array([self.values[k] for k in self.param_names], dtype=float)
         self._dynamics = None
 
@@ -85,6 +129,7 @@ class Arm:
 
         Used for payload changes and model mismatch, e.g.
         ``arm.with_params(m2=2.0)`` or ``arm.with_params(fv1=0, fv2=0)``.
+        The new values are checked as in :class:`Arm` (``m2=-1`` is refused).
         """
         unknown = set(changes) - set(self.param_names)
         if unknown:
