@@ -40,8 +40,13 @@ KINDS = ("computed_torque", "pd_gravity", "independent_joint", "cartesian_comput
 
 
 def gains_array(value, n, name="gain"):
-    """Broadcast a scalar or per-joint gain to a float vector of length n."""
-    arr = np.asarray(value, dtype=float)
+    """Broadcast a scalar or per-joint gain to a float vector of length n.
+
+    A diagonal n x n matrix gives its diagonal.  ``name`` is the argument's
+    name, used in the messages of the ValueError raised for anything else
+    (non-numbers, wrong sizes, full matrices, NaN or inf).
+    """
+    arr = _float_array(value, name)
     if arr.ndim == 2 and arr.shape == (n, n):
         if np.count_nonzero(arr - np.diag(np.diag(arr))):
             raise ValueError(f"{name} must be diagonal here (got a full {n}x{n} matrix); "
@@ -257,35 +262,88 @@ def digital_computed_torque(model, kp, kv, velocity_filter=None, ki=0.0, inner_e
 # --------------------------------------------------------------------------
 # Gains
 # --------------------------------------------------------------------------
+def _float_array(value, name):
+    """``value`` as a float array; a ValueError naming ``name`` if it holds no numbers."""
+    try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or an array of numbers, got {value!r}") from None
+
+
 def critical_gains(omega_n, zeta=1.0):
     """PD gains for natural frequency ``omega_n`` and damping ``zeta`` (4.4.21).
 
     ``kp = omega_n^2``, ``kv = 2 zeta omega_n``; critical damping (zeta = 1)
     gives (4.4.22), ``kv = 2 sqrt(kp)``.  Works on scalars and arrays.
+
+    Raises
+    ------
+    ValueError
+        Unless ``omega_n`` is finite and > 0 (rad/s) and ``zeta`` finite and >= 0.
     """
-    omega_n = np.asarray(omega_n, dtype=float)
-    if np.any(omega_n <= 0):
-        raise ValueError(f"omega_n must be positive, got {omega_n}")
-    kp, kv = omega_n**2, 2.0 * zeta * omega_n
-    return (float(kp), float(kv)) if kp.ndim == 0 else (kp, kv)
+    omega_n, zeta = _float_array(omega_n, "omega_n"), _float_array(zeta, "zeta")
+    if not np.all(np.isfinite(omega_n) & (omega_n > 0)):
+        raise ValueError(f"omega_n must be a finite positive frequency in rad/s, got {omega_n}")
+    if not np.all(np.isfinite(zeta) & (zeta >= 0)):
+        raise ValueError(f"zeta must be a finite damping ratio >= 0, got {zeta}")
+    try:
+        kp, kv = np.broadcast_arrays(omega_n**2, 2.0 * zeta * omega_n)
+    except ValueError:
+        raise ValueError(f"omega_n and zeta have different sizes: {omega_n.shape} and {zeta.shape}") from None
+    return (float(kp), float(kv)) if kp.ndim == 0 else (kp.copy(), kv.copy())
+
+
+def _weights(Qp, Qv, R):
+    """The three LQ weights as finite float arrays, each a scalar, a vector or a square matrix."""
+    weights = {"Qp": Qp, "Qv": Qv, "R": R}
+    for name, x in weights.items():
+        x = weights[name] = _float_array(x, name)
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"{name} must be finite, got {x}")
+        if x.ndim > 2 or (x.ndim == 2 and x.shape[0] != x.shape[1]):
+            raise ValueError(f"{name} must be a scalar, a per-joint sequence or a square matrix, "
+                             f"got shape {x.shape}")
+    return weights
+
+
+def _is_diagonal(x):
+    return x.ndim < 2 or not np.count_nonzero(x - np.diag(np.diag(x)))
 
 
 def lq_gains(Qp, Qv, R):
     """Closed-form LQ outer-loop PD gains (4.6.15) for diagonal weights.
 
-    ``Kp = sqrt(Qp / R)``, ``Kv = sqrt(2 Kp + Qv / R)``, element by element;
-    scalars or per-joint sequences (the diagonals).  For full weighting
-    matrices use :func:`lq_gains_riccati`.
+    ``Kp = sqrt(Qp / R)``, ``Kv = sqrt(2 Kp + Qv / R)``, element by element.
+    Each weight is a scalar, a per-joint sequence or a diagonal matrix such
+    as ``np.diag([...])`` (its diagonal is used); the gains are floats, or
+    per-joint arrays.
+
+    When a weight is a full (coupled) symmetric matrix there is no closed
+    form: the weights go to :func:`lq_gains_riccati` (a scalar as a multiple
+    of I, a sequence as a diagonal) and the gains are n x n *matrices*.
+
+    Raises
+    ------
+    ValueError
+        For NaN or inf weights, R <= 0, Qp or Qv < 0, mismatched sizes, or a
+        non-symmetric matrix; the message names the weight.
     """
-    Qp, Qv, R = (np.asarray(x, dtype=float) for x in (Qp, Qv, R))
-    for name, x in (("Qp", Qp), ("Qv", Qv), ("R", R)):
-        if x.ndim > 1:
-            raise ValueError(f"lq_gains takes scalars or diagonals; {name} is a matrix "
-                             "-- use lq_gains_riccati for full weights")
+    w = _weights(Qp, Qv, R)
+    if not all(_is_diagonal(x) for x in w.values()):
+        return lq_gains_riccati(w["Qp"], w["Qv"], w["R"])
+    Qp, Qv, R = (np.diag(x) if x.ndim == 2 else x for x in w.values())
     if np.any(R <= 0):
         raise ValueError(f"R must be positive, got {R}")
-    if np.any(Qp < 0) or np.any(Qv < 0):
-        raise ValueError("Qp and Qv must be non-negative")
+    for name, x in (("Qp", Qp), ("Qv", Qv)):
+        if np.any(x < 0):
+            raise ValueError(f"{name} must be >= 0, got {x}")
+    try:
+        np.broadcast_shapes(Qp.shape, Qv.shape, R.shape)
+    except ValueError:
+        raise ValueError(f"Qp, Qv and R must have one entry per joint (or one for all), got "
+                         f"{Qp.size}, {Qv.size} and {R.size} entries") from None
     kp = np.sqrt(Qp / R)
     kv = np.sqrt(2.0 * kp + Qv / R)
     return (float(kp), float(kv)) if kp.ndim == 0 else (kp, kv)
@@ -296,15 +354,42 @@ def lq_gains_riccati(Qp, Qv, R):
 
     Solves (4.6.6) with ``A = [[0, I], [0, 0]]``, ``B = [[0], [I]]``,
     ``Q = blockdiag(Qp, Qv)`` and returns ``(Kp, Kv)`` as n x n matrices,
-    ``K = R^-1 B^T P = [Kp Kv]`` (4.6.5).  Full (coupled) weights allowed.
+    ``K = R^-1 B^T P = [Kp Kv]`` (4.6.5).  Full (coupled) weights allowed; a
+    scalar weight means that multiple of I, a sequence that diagonal.
+
+    Raises
+    ------
+    ValueError
+        Unless Qp and Qv are symmetric positive semidefinite and R symmetric
+        positive definite (all finite, all n x n); the message names the weight.
+        Also when the Riccati equation has no finite solution.
     """
     from scipy.linalg import solve_continuous_are
 
-    Qp, Qv, R = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (Qp, Qv, R))
-    n = Qp.shape[0]
+    w = _weights(Qp, Qv, R)
+    sizes = {name: x.shape[0] for name, x in w.items() if x.ndim}
+    if len(set(sizes.values())) > 1:
+        raise ValueError(f"Qp, Qv and R must all be n x n (or scalars), got sizes {sizes}")
+    n = next(iter(sizes.values()), 1)
+    for name, x in w.items():
+        W = w[name] = x * np.eye(n) if x.ndim == 0 else np.diag(x) if x.ndim == 1 else x
+        scale = max(1.0, np.abs(W).max())
+        if not np.allclose(W, W.T, rtol=0.0, atol=1e-12 * scale):
+            raise ValueError(f"{name} must be symmetric, got {W.tolist()}")
+        low = np.linalg.eigvalsh(W).min()
+        if name == "R" and low <= 1e-12 * scale:
+            raise ValueError(f"R must be positive definite, its smallest eigenvalue is {low:g}")
+        if name != "R" and low < -1e-12 * scale:
+            raise ValueError(f"{name} must be positive semidefinite, its smallest eigenvalue "
+                             f"is {low:g}")
+    Qp, Qv, R = w.values()
     A = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, n)), np.zeros((n, n))]])
     B = np.vstack([np.zeros((n, n)), np.eye(n)])
     Q = np.block([[Qp, np.zeros((n, n))], [np.zeros((n, n)), Qv]])
-    P = solve_continuous_are(A, B, Q, R)
+    try:
+        P = solve_continuous_are(A, B, Q, R)
+    except np.linalg.LinAlgError as exc:           # e.g. a position direction weighted nowhere
+        raise ValueError(f"the Riccati equation (4.6.6) has no finite solution for these weights "
+                         f"({exc}); weight every joint in Qp") from None
     K = np.linalg.solve(R, B.T @ P)
     return K[:, :n], K[:, n:]
