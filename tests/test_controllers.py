@@ -44,8 +44,8 @@ def test_lq_with_coupled_weights_is_not_the_closed_form():
     K, _, _ = control.lqr(A, B, np.block([[Qp, np.zeros((2, 2))], [np.zeros((2, 2)), Qv]]), R)
     assert np.allclose(np.hstack([Kp, Kv]), K)
     assert np.abs(Kp - np.diag(np.diag(Kp))).max() > 0.1      # coupled gains
-    with pytest.raises(ValueError, match="lq_gains_riccati"):
-        C.lq_gains(Qp, Qv, R)
+    Kp2, Kv2 = C.lq_gains(Qp, Qv, R)                          # full weights: the Riccati route
+    assert np.allclose(Kp2, Kp) and np.allclose(Kv2, Kv)
 
 
 def test_controller_validation_and_torque_law():
