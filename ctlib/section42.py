@@ -1,22 +1,19 @@
-# ctlib/section42.py - derivation helpers, dashboards and exercise checks for notebook 4.2 (path generation)
-"""Helpers for the notebook ``4.2-path-generation.ipynb`` (Section 4.2).
+# ctlib/section42.py - dashboards and exercise checks for notebook 4.2 (path generation)
+"""Dashboards and checks for the notebook ``4.2-path-generation.ipynb`` (Section 4.2).
 
-The path generators themselves live in :mod:`ctlib.paths` and the inverse
-kinematics in :mod:`ctlib.kinematics`; this module holds what only the
-notebook needs:
+The lesson itself (the derivations of (4.2.6)-(4.2.11), the formulas as our
+copy of the text reads them, the choice of via accelerations, the torque
+limit) is in the notebook.  The path generators live in :mod:`ctlib.paths`
+and the inverse kinematics in :mod:`ctlib.kinematics`.  This module holds:
 
-* the misprinted inverse kinematics of Example 4.2-1, eq. (3), to show why it
-  fails (:func:`printed_two_link_ik`), and the workspace test for a circle
-  (:func:`circle_workspace_message`);
-* the symbolic set-ups of (4.2.6) and of the LFPB conditions behind (4.2.9)
-  (:func:`cubic_system`, :func:`lfpb_conditions`, :func:`printed_lfpb_d_g`);
-* the dashboards: the arm tracing the circle (:func:`circle_tracing`), cubic
-  versus quintic through via points (:func:`via_point_paths`), LFPB
-  (:func:`lfpb_profile`, cf. Figure 4.2.4) and minimum time
-  (:func:`minimum_time_profile`, cf. Figure 4.2.5);
-* the largest joint-1 acceleration of the two-link arm under a torque limit
-  (:func:`joint1_acceleration_limit`), the "one step further" after (4.2.11);
+* the workspace test for a circle (:func:`circle_workspace_message`);
+* the dashboards: the arm tracing the circle of Example 4.2-1
+  (:func:`circle_tracing`), cubic versus quintic through via points
+  (:func:`via_point_paths`), LFPB (:func:`lfpb_profile`, cf. Figure 4.2.4)
+  and minimum time (:func:`minimum_time_profile`, cf. Figure 4.2.5);
 * the check functions of Problems 4.2-1 to 4.2-4 (``check_4_2_1`` ...).
+  A failing check says what is wrong and gives a hint, never the expected
+  value.
 
 Each dashboard factory returns ``(update, fig)`` for
 :class:`ctlib.dashboards.Dashboard`; ``update(**params)`` only moves line
@@ -34,54 +31,26 @@ from .exercises import Checklist
 from .plots import draw_planar_arm, new_figure
 
 __all__ = [
-    "printed_two_link_ik",
     "circle_workspace_message",
-    "cubic_system",
-    "printed_cubic_d",
-    "quintic_via_accelerations",
-    "lfpb_conditions",
-    "printed_lfpb_d_g",
-    "joint1_acceleration_limit",
     "circle_tracing",
+    "VIA_TIMES",
+    "VIA_Q",
     "via_point_paths",
     "lfpb_profile",
     "minimum_time_profile",
     "PROBLEM_4_2_2",
     "check_4_2_1",
     "check_4_2_2",
+    "check_4_2_2b",
     "check_4_2_3",
     "check_4_2_4",
+    "check_4_2_4b",
 ]
 
 
 # ---------------------------------------------------------------------------
-# Example 4.2-1: inverse kinematics as printed, and the workspace
+# Example 4.2-1: the workspace
 # ---------------------------------------------------------------------------
-
-def printed_two_link_ik(x, y, a1, a2, elbow="down"):
-    """Example 4.2-1, eqs. (2)-(6) exactly as printed, with the misprint in eq. (3).
-
-    The printed eq. (3) reads C = (r^2 - a1^2 + a2^2) / (2 a1 a2); the law of
-    cosines gives a minus sign in front of a2^2 (see
-    :func:`ctlib.kinematics.two_link_ik`).  Kept only to show that its angles
-    do not bring the hand back onto the path.  Where the printed C leaves
-    [-1, 1] the angles are NaN.
-
-    Returns
-    -------
-    theta1, theta2 : ndarray (rad)
-    """
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    r2 = x * x + y * y                                    # (2)
-    C = (r2 - a1**2 + a2**2) / (2 * a1 * a2)              # (3) as printed
-    with np.errstate(invalid="ignore"):
-        D = np.sqrt(1 - C * C)                            # (4), NaN if |C| > 1
-    if elbow == "up":
-        D = -D
-    theta2 = np.arctan2(D, C)                             # (5)
-    theta1 = np.arctan2(y, x) - np.arctan2(a2 * np.sin(theta2), a1 + a2 * np.cos(theta2))  # (6)
-    return theta1, theta2
-
 
 def circle_workspace_message(center, radius, a1, a2, margin=1e-9):
     """Why a circle cannot be traced by the two-link arm, or None if it can.
@@ -109,159 +78,6 @@ def circle_workspace_message(center, radius, a1, a2, margin=1e-9):
         return ("circle touches the edge of the workspace: there the arm is stretched or folded, "
                 "the Jacobian is singular and the joint rates are unbounded")
     return None
-
-
-# ---------------------------------------------------------------------------
-# Cubic (4.2.6)-(4.2.7) and quintic (Problem 4.2-4)
-# ---------------------------------------------------------------------------
-
-def cubic_system():
-    """The linear system (4.2.6) in sympy: ``(A, unknowns, rhs, symbols)``.
-
-    ``A [a, b, c, d]^T = [q_k, qd_k, q_k1, qd_k1]^T`` with T the interval
-    length; ``symbols`` is the tuple ``(T, q_k, q_k1, qd_k, qd_k1)``.
-    """
-    import sympy as sp
-
-    T = sp.Symbol("T", positive=True)
-    qk, qk1, vk, vk1 = sp.symbols("q_k q_k+1 qdot_k qdot_k+1")
-    a, b, c, d = sp.symbols("a b c d")
-    A = sp.Matrix([[1, 0, 0, 0], [0, 1, 0, 0], [1, T, T**2, T**3], [0, 1, 2 * T, 3 * T**2]])
-    return A, sp.Matrix([a, b, c, d]), sp.Matrix([qk, vk, qk1, vk1]), (T, qk, qk1, vk, vk1)
-
-
-def printed_cubic_d(T, q0, q1, qd0, qd1):
-    """d of (4.2.7) as printed, with "- T[...]" (the derivation gives "+ T[...]")."""
-    return (2 * (q0 - q1) - T * (qd0 + qd1)) / T**3
-
-
-def quintic_via_accelerations(times, q, qd):
-    """Via accelerations for a quintic that smooths the cubic: our choice, not the book's.
-
-    At each interior via point, the mean of the cubic's accelerations just
-    before and just after it; zero at the two ends (start and stop at rest).
-
-    Returns
-    -------
-    ndarray, shape like ``q``
-    """
-    times = np.asarray(times, dtype=float)
-    q = np.asarray(q, dtype=float)
-    cub = paths.cubic(times, q, qd)
-    co = cub.coeffs                                   # (K - 1, 4, n): a, b, c, d
-    T = np.diff(times)[:, None]
-    start = 2 * co[:, 2]                               # q'' at tau = 0 of each interval
-    end = 2 * co[:, 2] + 6 * co[:, 3] * T              # q'' at tau = T
-    qdd = np.zeros((times.size, co.shape[2]))
-    qdd[1:-1] = (end[:-1] + start[1:]) / 2
-    return qdd.reshape(q.shape)
-
-
-# ---------------------------------------------------------------------------
-# LFPB (4.2.8)-(4.2.9)
-# ---------------------------------------------------------------------------
-
-def lfpb_conditions():
-    """The eight conditions on one LFPB interval (4.2.8) for a general start time t_k.
-
-    Unknowns a, b, c, d, e, f, g and v for a given blend time t_b: the
-    boundary conditions (4.2.2) at t_k and t_{k+1} = t_k + T, and continuity
-    of q and q' where the blends meet the line (t_k + t_b and t_{k+1} - t_b).
-
-    Returns
-    -------
-    equations : list of sympy expressions (each = 0)
-    unknowns : list of sympy symbols (a, ..., g, v)
-    symbols : dict of the data symbols (t, t_k, T, t_b, q_k, q_k1, qd_k, qd_k1)
-    pieces : tuple (first blend, line, last blend) as expressions in t
-    """
-    import sympy as sp
-
-    t, tk = sp.symbols("t t_k", real=True)
-    T, tb = sp.symbols("T t_b", positive=True)
-    qk, qk1, vk, vk1 = sp.symbols("q_k q_k+1 qdot_k qdot_k+1")
-    a, b, c, d, e, f, g, v = sp.symbols("a b c d e f g v")
-    tk1 = tk + T
-    first = a + b * (t - tk) + c * (t - tk) ** 2
-    line = d + v * t
-    last = e + f * (t - tk1) + g * (t - tk1) ** 2
-    equations = [
-        first.subs(t, tk) - qk, sp.diff(first, t).subs(t, tk) - vk,          # (4.2.2) at t_k
-        last.subs(t, tk1) - qk1, sp.diff(last, t).subs(t, tk1) - vk1,        # (4.2.2) at t_k+1
-        (first - line).subs(t, tk + tb), sp.diff(first - line, t).subs(t, tk + tb),
-        (last - line).subs(t, tk1 - tb), sp.diff(last - line, t).subs(t, tk1 - tb),
-    ]
-    symbols = dict(t=t, t_k=tk, T=T, t_b=tb, q_k=qk, q_k1=qk1, qd_k=vk, qd_k1=vk1)
-    return equations, [a, b, c, d, e, f, g, v], symbols, (first, line, last)
-
-
-def printed_lfpb_d_g(t_k1, q_k, q_k1, qd_k1, v, t_b):
-    """d and g of (4.2.9) as printed (valid only for t_k = 0 with equal end velocities)."""
-    d = (q_k + q_k1 - v * t_k1) / 2
-    g = (v * t_k1 + q_k - q_k1 + 2 * t_b * (qd_k1 - v)) / (2 * t_b**2)
-    return d, g
-
-
-# ---------------------------------------------------------------------------
-# Minimum time under a torque limit (after (4.2.11))
-# ---------------------------------------------------------------------------
-
-def joint1_acceleration_limit(arm, theta2, tau_max, joint2="held"):
-    """Largest joint-1 acceleration from rest of a two-joint arm with |tau_i| <= tau_max.
-
-    At rest (q' = 0) the arm equation is tau = M(q) q'' + G(q), and M, G of
-    the planar arm depend on theta2 only (theta1 is set to 0 here; with
-    gravity, G also depends on theta1 -- pass an arm with g = 0 for a
-    horizontal arm).  Three readings of "the acceleration of joint 1":
-
-    ``"held"``
-        joint 2 is kept rigid, q''_2 = 0: tau = M[:, 0] q''_1 + G, and both
-        torques must stay within the limit;
-    ``"free"``
-        joint 2 is left limp, tau_2 = 0: q'' = M^-1 ([tau_1, 0] - G);
-    ``"best"``
-        both motors help, any q''_2: maximise q''_1 = [M^-1 (tau - G)]_1 over
-        the box |tau_i| <= tau_max, which gives
-        tau_max ||row_1(M^-1)||_1 - row_1(M^-1) G.
-
-    Parameters
-    ----------
-    arm : ctlib.arms.Arm
-        A two-joint arm, e.g. ``ctlib.arms.two_link_planar(g=0.0)``.
-    theta2 : float or array_like
-        Elbow angle(s) in rad: 0 is extended, pi folded.
-    tau_max : float
-        Torque limit of each motor (N m).
-    joint2 : {"held", "free", "best"}
-
-    Returns
-    -------
-    ndarray or float
-        Largest q''_1 in rad/s^2.  With gravity it may be negative (the
-        motors cannot hold the arm, which falls); NaN, for ``"held"``, where
-        no q''_1 keeps both torques within the limit.
-    """
-    if joint2 not in ("held", "free", "best"):
-        raise ValueError(f'joint2 must be "held", "free" or "best", got {joint2!r}')
-    theta2 = np.asarray(theta2, dtype=float)
-    q = np.stack([np.zeros_like(theta2), theta2], axis=-1)
-    M, G = arm.M(q), arm.G(q)
-    if joint2 == "held":
-        col = M[..., :, 0]                                  # tau_i = M_i1 a + G_i
-        with np.errstate(divide="ignore", invalid="ignore"):
-            up = np.where(col > 0, (tau_max - G) / col, np.where(col < 0, (-tau_max - G) / col, np.inf))
-            lo = np.where(col > 0, (-tau_max - G) / col, np.where(col < 0, (tau_max - G) / col, -np.inf))
-        hold_ok = np.all((col != 0) | (np.abs(G) <= tau_max), axis=-1)   # a joint q''_1 does not load
-        a_up, a_lo = up.min(axis=-1), lo.max(axis=-1)
-        out = np.where(hold_ok & (a_up >= a_lo), a_up, np.nan)
-    else:
-        Minv = np.linalg.inv(M)                             # 2 x 2, well conditioned here
-        row = Minv[..., 0, :]
-        if joint2 == "free":
-            out = row[..., 0] * (tau_max - G[..., 0]) - row[..., 1] * G[..., 1]
-        else:
-            out = tau_max * np.abs(row).sum(axis=-1) - np.einsum("...i,...i->...", row, G)
-    return float(out) if out.ndim == 0 else out
 
 
 # ---------------------------------------------------------------------------
@@ -385,14 +201,19 @@ VIA_TIMES = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
 VIA_Q = np.array([0.0, 30.0, 20.0, 60.0, 45.0])
 
 
-def via_point_paths(times=VIA_TIMES, q=VIA_Q, n_samples=801):
+def via_point_paths(via_accelerations, times=VIA_TIMES, q=VIA_Q, n_samples=801):
     """Cubic (4.2.3)-(4.2.7) versus quintic (Problem 4.2-4) through a table of via points.
 
     ``update(v1, v2, v3, show_quintic)`` sets the velocities (deg/s) at the
     interior via points (the ends are at rest), redraws q, q' and q'' of the
     cubic, and of the quintic whose via accelerations are
-    :func:`quintic_via_accelerations`, and reports the jumps of the cubic's
-    q'' at the via points.
+    ``via_accelerations(times, q, qd)`` (the notebook's choice), and reports
+    the jumps of the cubic's q'' at the via points.
+
+    Parameters
+    ----------
+    via_accelerations : callable
+        ``via_accelerations(times, q, qd)`` -> q'' at every via point (deg/s^2).
 
     Returns
     -------
@@ -422,7 +243,7 @@ def via_point_paths(times=VIA_TIMES, q=VIA_Q, n_samples=801):
         qd = np.array([0.0, v1, v2, v3, 0.0])
         cub = paths.cubic(times, q, qd)
         data = {"cubic": cub(t)}
-        qdd_via = quintic_via_accelerations(times, q, qd)
+        qdd_via = via_accelerations(times, q, qd)
         data["quintic"] = paths.quintic(times, q, qd, qdd_via)(t)
         for kind in styles:
             for j, row in enumerate(("q", "qd", "qdd")):
@@ -446,7 +267,6 @@ def via_point_paths(times=VIA_TIMES, q=VIA_Q, n_samples=801):
     return update, fig
 
 
-
 def _profile_figure():
     """Three stacked axes (acceleration, velocity, position in degrees), one empty line each."""
     fig, axes = new_figure(3, 1, height_per_row=2.0)
@@ -458,6 +278,7 @@ def _profile_figure():
         ax.set_ylabel(label, fontsize=9)
         ax.grid(True, alpha=0.3)
     return fig, axes, lines
+
 
 def lfpb_profile(q0=0.0, q1=90.0, T=2.0, n_samples=801):
     """One rest-to-rest LFPB interval (4.2.8): acceleration, velocity, position (cf. Figure 4.2.4).
@@ -553,188 +374,418 @@ def minimum_time_profile(q0=0.0, n_samples=801):
 # ---------------------------------------------------------------------------
 # Exercises
 # ---------------------------------------------------------------------------
+# The checks take sympy expressions and match their symbols by name, so any
+# assumptions (real=True, positive=True) a student puts on the symbols are fine.
+# A failing item says what the answer does wrong (its value, or the consequence
+# of its value) and gives a hint; it never prints the expected value.
 
-#: Problem 4.2-2 with its garbled last point read as q(2) = 10, q'(2) = 0 (our assumption).
+#: Problem 4.2-2 with its last point read as q(2) = 10, q'(2) = 0 (our assumption; see the notebook).
 PROBLEM_4_2_2 = dict(times=(0.0, 1.0, 2.0), q=(0.0, 5.0, 10.0), qd=(0.0, 40.0, 0.0))
 
-_MIN_TIME_CASES = (                      # (q0, qf, v0, vf, a_max, t0, what it tests)
-    (0.0, 10.0, 0.0, 0.0, 10.0, 0.0, "rest to rest, (4.2.11)"),
-    (1.0, -2.0, 0.0, 0.0, 3.0, 0.5, "rest to rest, moving in the negative direction"),
-    (0.0, 10.0, 2.0, -3.0, 10.0, 0.0, "nonzero end velocities"),
-    (0.0, 4.0, 1.0, 3.0, 2.0, 1.0, "nonzero end velocities, start time t0 = 1"),
-    (0.0, 1.0, 4.0, 0.0, 2.0, 0.0, "arriving too fast: the joint must brake first"),
-    (1.0, -2.0, 1.0, 1.5, 3.0, 0.0, "negative move starting with positive velocity"),
-)
 
-
-def _not_done(c, answer):
+def _not_done(title, answer, show):
+    """True (and one line printed) while the answer is still the placeholder None."""
     if answer is None or answer is Ellipsis:
-        c.check(False, "", "not done yet: replace the placeholder (None) by your answer")
+        if show:
+            print(f"{title}: not done yet -- replace None by your answer")
         return True
     return False
 
 
-def check_4_2_1(switching_time, show=True):
+def _expression(c, answer, allowed, what):
+    """``answer`` as a sympy expression whose symbols are named in ``allowed``; None (and a hint) if not."""
+    import sympy as sp
+
+    if callable(answer) and not isinstance(answer, sp.Basic):
+        c.check(False, "", f"give {what} as a sympy expression, not a Python function")
+        return None
+    try:
+        expr = sp.sympify(answer)
+    except (sp.SympifyError, TypeError):
+        c.check(False, "", f"give {what} as a sympy expression, got {type(answer).__name__}")
+        return None
+    if isinstance(expr, sp.Equality):
+        c.check(False, "", f"give {what} as an expression (the right-hand side), not an equation")
+        return None
+    if not isinstance(expr, sp.Expr):
+        c.check(False, "", f"give {what} as one sympy expression, got {type(answer).__name__}")
+        return None
+    extra = sorted({s.name for s in expr.free_symbols} - set(allowed))
+    if extra:
+        c.check(False, "", f"{what} may contain only the symbols {', '.join(allowed)}; "
+                           f"yours also has {', '.join(extra)}")
+        return None
+    return expr
+
+
+def _symbol(expr, name):
+    """The symbol called ``name`` in ``expr`` (a fresh one if ``expr`` does not contain it)."""
+    import sympy as sp
+
+    return next((s for s in expr.free_symbols if s.name == name), sp.Symbol(name))
+
+
+def _value(expr, **values):
+    """Float value of ``expr`` with its symbols replaced by name; NaN if it is not real."""
+    try:
+        z = complex(expr.subs({s: values[s.name] for s in expr.free_symbols}).evalf())
+    except (TypeError, ValueError, ZeroDivisionError):
+        return math.nan
+    return z.real if abs(z.imag) <= 1e-12 * max(1.0, abs(z.real)) else math.nan
+
+
+def _close(got, want, rel=1e-9):
+    return math.isfinite(got) and abs(got - want) <= rel * max(1.0, abs(want))
+
+
+def _polynomial_in(c, expr, var, degree, what):
+    """True if ``expr`` is a polynomial of at most ``degree`` in the symbol named ``var`` (else a hint)."""
+    x = _symbol(expr, var)
+    if not expr.is_polynomial(x):
+        c.check(False, "", f"{what} is not a polynomial in {var}")
+        return False
+    n = 0 if x not in expr.free_symbols else int(expr.as_poly(x).degree())
+    if n > degree:
+        c.check(False, "", f"{what} has degree {n} in {var}; the polynomial asked for has degree {degree}")
+        return False
+    return True
+
+
+# --- Problem 4.2-1 -----------------------------------------------------------------------------
+
+_MIN_TIME_SYMBOLS = ("q_0", "q_f", "v_0", "v_f", "a_M", "t_0", "sigma")
+_MIN_TIME_CASES = (                      # (q0, qf, v0, vf, a_M, t0, sigma, what it tests)
+    (0.0, 10.0, 0.0, 0.0, 10.0, 0.0, 1, "rest to rest: (4.2.11)"),
+    (0.0, 10.0, 0.0, 0.0, 10.0, 2.0, 1, "rest to rest, start time t_0 = 2 s"),
+    (1.0, -2.0, 0.0, 0.0, 3.0, 0.5, -1, "rest to rest in the negative direction"),
+    (0.0, 10.0, 2.0, -3.0, 10.0, 0.0, 1, "nonzero end velocities"),
+    (0.0, 4.0, 1.0, 3.0, 2.0, 1.0, 1, "nonzero end velocities, t_0 = 1 s"),
+    (0.0, 1.0, 4.0, 0.0, 2.0, 0.0, -1, "arriving too fast: the joint must brake first"),
+    (1.0, -2.0, 1.0, 1.5, 3.0, 0.0, -1, "negative move starting with a positive velocity"),
+)
+
+
+def _switching_time(q0, qf, v0, vf, a, t0, sigma):
+    """t_s of the bang-bang move whose first phase accelerates at sigma a_M (Problem 4.2-1)."""
+    return t0 + (math.sqrt(sigma * a * (qf - q0) + (v0**2 + vf**2) / 2) - sigma * v0) / a
+
+
+def check_4_2_1(t_s, show=True):
     """Problem 4.2-1: the switching time of a minimum-time move with nonzero end velocities.
 
     Parameters
     ----------
-    switching_time : callable
-        ``switching_time(q0, qf, v0, vf, a_max, t0)`` -> t_s (s).  Compared
-        with :func:`ctlib.paths.minimum_time` on six moves, including one
-        that must brake first.
+    t_s : sympy expression
+        The switching time in the symbols ``q_0, q_f, v_0, v_f, a_M, t_0`` and
+        ``sigma`` (= +1 if the move starts with +a_M, -1 if with -a_M);
+        compare (4.2.11).  Evaluated on seven moves, among them one that must
+        brake first.  A wrong value is reported by where the two phases of
+        the student's t_s would end, not by the right t_s.
+    show : bool
+        Print the list of checks.
+
+    Returns
+    -------
+    bool
+        True when every move is right.
     """
-    c = Checklist("Problem 4.2-1")
-    if _not_done(c, switching_time):
+    title = "Problem 4.2-1"
+    if _not_done(title, t_s, show):
+        return False
+    c = Checklist(title)
+    expr = _expression(c, t_s, _MIN_TIME_SYMBOLS, "t_s")
+    if expr is None:
         return c.done(show)
-    if not callable(switching_time):
-        c.check(False, "", "give a function switching_time(q0, qf, v0, vf, a_max, t0), "
-                           f"got {type(switching_time).__name__}")
-        return c.done(show)
-    for q0, qf, v0, vf, a, t0, what in _MIN_TIME_CASES:
-        expected = paths.minimum_time(q0, qf, a, v0=v0, vf=vf, t0=t0).t_switch
-        label = f"{what} (q0={q0:g}, qf={qf:g}, v0={v0:g}, vf={vf:g}, a_M={a:g}, t0={t0:g})"
-        try:
-            got = switching_time(q0, qf, v0, vf, a, t0)
-            if got is None:
-                c.check(False, "", "your function returned None: not done yet?")
-                break
-            got = float(got)
-        except Exception as exc:                         # report, do not raise
-            c.check(False, "", f"{label}: your function raised {type(exc).__name__}: {exc}")
+    has_sigma = "sigma" in {s.name for s in expr.free_symbols}
+    for q0, qf, v0, vf, a, t0, sigma, what in _MIN_TIME_CASES:
+        label = f"{what} (q_0={q0:g}, q_f={qf:g}, v_0={v0:g}, v_f={vf:g}, a_M={a:g}, t_0={t0:g}, sigma={sigma:+d})"
+        want = _switching_time(q0, qf, v0, vf, a, t0, sigma)
+        got = _value(expr, q_0=q0, q_f=qf, v_0=v0, v_f=vf, a_M=a, t_0=t0, sigma=sigma)
+        if _close(got, want):
+            c.check(True, label)
             continue
-        ok = math.isfinite(got) and abs(got - expected) <= 1e-6 * max(1.0, abs(expected))
-        hint = ""
-        if not ok and t0 != 0 and abs(got - (expected - t0)) < 1e-6:
-            hint = " (that is the length of the first phase; t_s is measured from t = 0, so add t0)"
-        c.check(ok, f"{label}: t_s = {expected:.4f} s",
-                f"{label}: expected t_s = {expected:.4f} s, got {got:.4f} s{hint}")
+        if not math.isfinite(got):
+            hint = "your t_s is not a real number here; check the sign under the square root"
+        elif t0 != 0 and _close(got, want - t0):
+            hint = "that is the length of the first phase; t_s is a time, measured from t = 0: add t_0"
+        else:
+            tau1 = got - t0
+            v_s = v0 + sigma * a * tau1
+            tau2 = sigma * (v_s - vf) / a
+            if tau1 < 0:
+                hint = f"your t_s = {got:.4g} s comes before the start t_0"
+            elif tau2 < 0:
+                hint = (f"with your t_s = {got:.4g} s the joint reaches v_s = {v_s:.4g} at the switch, "
+                        f"from which the second phase, at {'-' if sigma > 0 else '+'}a_M, cannot end at v_f")
+            else:
+                q_end = q0 + (v0 + v_s) / 2 * tau1 + (v_s + vf) / 2 * tau2
+                hint = (f"with your t_s = {got:.4g} s the two phases end at q = {q_end:.4g} "
+                        f"instead of q_f = {qf:g}")
+        if sigma < 0 and not has_sigma:
+            hint += "; your t_s has no sigma, but this move starts with -a_M"
+        c.check(False, "", f"{label}: {hint}")
     return c.done(show)
 
 
-def _poly_value(coeffs, tau, deriv=0):
-    coeffs = np.asarray(coeffs, dtype=float)
-    poly = np.polynomial.polynomial.Polynomial(coeffs)
-    return float(poly.deriv(deriv)(tau)) if deriv else float(poly(tau))
+# --- Problem 4.2-2 -----------------------------------------------------------------------------
+
+def _cubic_in_t(k, d_sign=+1):
+    """Interval k of Problem 4.2-2 as a sympy polynomial in absolute time t (d_sign=-1: d as our copy reads)."""
+    import sympy as sp
+
+    t = sp.Symbol("t")
+    times, q, qd = (PROBLEM_4_2_2[key] for key in ("times", "q", "qd"))
+    T = sp.nsimplify(times[k + 1] - times[k])
+    q0, q1, v0, v1 = (sp.nsimplify(x) for x in (q[k], q[k + 1], qd[k], qd[k + 1]))
+    a, b, c, _ = paths.cubic_coefficients(T, q0, q1, v0, v1)
+    d = (2 * (q0 - q1) + d_sign * T * (v0 + v1)) / T**3
+    tau = t - sp.nsimplify(times[k])
+    return sp.expand(a + b * tau + c * tau**2 + d * tau**3)
 
 
-def check_4_2_2(coefficients, show=True):
-    """Problem 4.2-2: the two cubics of the path 0 -> 5 -> 10 (our reading of the garbled end point).
+def check_4_2_2(pieces, show=True):
+    """Problem 4.2-2 (a): the two cubics of the path 0 -> 5 -> 10 (our reading of the last point).
 
     Parameters
     ----------
-    coefficients : array_like, shape (2, 4)
-        Row k holds (a, b, c, d) of interval k in powers of tau = t - t_k,
-        as in (4.2.3), for the data :data:`PROBLEM_4_2_2`:
-        q(0) = 0, q'(0) = 0, q(1) = 5, q'(1) = 40, q(2) = 10, q'(2) = 0.
+    pieces : pair of sympy expressions
+        ``(q_first, q_second)``: the cubic on [0, 1] s and the cubic on
+        [1, 2] s, each a polynomial in the *absolute* time ``t`` (a symbol
+        named t), for the data :data:`PROBLEM_4_2_2`: q(0) = 0, q'(0) = 0,
+        q(1) = 5, q'(1) = 40, q(2) = 10, q'(2) = 0.  Each of the eight
+        boundary conditions (4.2.2) is reported.
+    show : bool
+        Print the list of checks.
+
+    Returns
+    -------
+    bool
     """
-    c = Checklist("Problem 4.2-2")
-    if _not_done(c, coefficients):
+    import sympy as sp
+
+    title = "Problem 4.2-2 (a)"
+    if _not_done(title, pieces, show):
+        return False
+    c = Checklist(title)
+    if not isinstance(pieces, (tuple, list)) or len(pieces) != 2:
+        c.check(False, "", "give a pair (q_first, q_second) of sympy expressions in t")
         return c.done(show)
+    exprs = []
+    for k, piece in enumerate(pieces):
+        what = f"the cubic of interval {k + 1}"
+        expr = _expression(c, piece, ("t",), what)
+        if expr is None or not _polynomial_in(c, expr, "t", 3, what):
+            return c.done(show)
+        exprs.append(expr)
+    times, q, qd = (PROBLEM_4_2_2[key] for key in ("times", "q", "qd"))
+    for k, expr in enumerate(exprs):
+        t = _symbol(expr, "t")
+        for i in (k, k + 1):
+            got_q, got_v = _value(expr, t=times[i]), _value(sp.diff(expr, t), t=times[i])
+            c.check(_close(got_q, q[i]), f"interval {k + 1}: q({times[i]:g}) = {q[i]:g}",
+                    f"interval {k + 1}: your q({times[i]:g}) = {got_q:.6g}, the table asks for {q[i]:g}")
+            c.check(_close(got_v, qd[i]), f"interval {k + 1}: q'({times[i]:g}) = {qd[i]:g}",
+                    f"interval {k + 1}: your q'({times[i]:g}) = {got_v:.6g}, the table asks for {qd[i]:g}")
+        if sp.expand(expr - _cubic_in_t(k, d_sign=-1)) == 0 and qd[k] + qd[k + 1] != 0:
+            c.check(False, "", f"interval {k + 1}: this is the cubic with d as our copy of (4.2.7) reads it; "
+                               "solve (4.2.6) yourself and compare the sign in front of T")
+    t = _symbol(exprs[1], "t")
+    local = [_value(exprs[1], t=0.0), _value(exprs[1], t=1.0),
+             _value(sp.diff(exprs[1], t), t=0.0), _value(sp.diff(exprs[1], t), t=1.0)]
+    if np.allclose(local, [q[1], q[2], qd[1], qd[2]], atol=1e-9):
+        c.check(False, "", "interval 2 is written in the local time tau = t - 1; "
+                           "substitute tau = t - 1 to write it in t")
+    return c.done(show)
+
+
+def _acceleration_sides(v1):
+    """q'' just before and just after t = 1 s for the data of Problem 4.2-2 with q'(1) = v1."""
+    times, q, qd = (PROBLEM_4_2_2[key] for key in ("times", "q", "qd"))
+    T1, T2 = times[1] - times[0], times[2] - times[1]
+    _, _, c1, d1 = paths.cubic_coefficients(T1, q[0], q[1], qd[0], v1)
+    _, _, c2, _ = paths.cubic_coefficients(T2, q[1], q[2], v1, qd[2])
+    return 2 * c1 + 6 * d1 * T1, 2 * c2
+
+
+def check_4_2_2b(v1, show=True):
+    """Problem 4.2-2 (b): the via velocity q'(1) for which q'' does not jump at t = 1 s.
+
+    Parameters
+    ----------
+    v1 : float or sympy number
+        q'(1) (units/s) with the other data of :data:`PROBLEM_4_2_2` kept.
+        A wrong value is answered by the acceleration jump it leaves.
+    show : bool
+        Print the list of checks.
+
+    Returns
+    -------
+    bool
+    """
+    title = "Problem 4.2-2 (b)"
+    if _not_done(title, v1, show):
+        return False
+    c = Checklist(title)
     try:
-        co = np.asarray(coefficients, dtype=float)
+        v = float(v1)
     except (TypeError, ValueError):
-        co = None
-    if co is None or co.shape != (2, 4):
-        c.check(False, "", "give a 2 x 4 array: one row (a, b, c, d) per interval, "
-                           f"got {np.shape(coefficients) if co is not None else type(coefficients).__name__}")
+        c.check(False, "", f"give q'(1) as a number, got {type(v1).__name__}")
         return c.done(show)
-    times, q, qd = (np.array(PROBLEM_4_2_2[k]) for k in ("times", "q", "qd"))
-    for k in range(2):
-        T = times[k + 1] - times[k]
-        for end, tau, idx in (("start", 0.0, k), ("end", T, k + 1)):
-            got_q, got_v = _poly_value(co[k], tau), _poly_value(co[k], tau, 1)
-            c.check(abs(got_q - q[idx]) < 1e-9, f"interval {k + 1}: q({times[idx]:g}) = {q[idx]:g}",
-                    f"interval {k + 1} gives q({times[idx]:g}) = {got_q:.6g} at its {end}, should be {q[idx]:g}")
-            c.check(abs(got_v - qd[idx]) < 1e-9, f"interval {k + 1}: q'({times[idx]:g}) = {qd[idx]:g}",
-                    f"interval {k + 1} gives q'({times[idx]:g}) = {got_v:.6g} at its {end}, should be {qd[idx]:g}")
-        d_printed = printed_cubic_d(T, q[k], q[k + 1], qd[k], qd[k + 1])
-        if abs(co[k, 3] - d_printed) < 1e-9 and abs(qd[k] + qd[k + 1]) > 0:
-            c.check(False, "", f"interval {k + 1}: your d = {co[k, 3]:g} is the printed (4.2.7), whose sign "
-                               "in front of T is wrong; solve (4.2.6) again")
-    # Interval 2 written in absolute time t instead of tau = t - 1?
-    at_local = [_poly_value(co[1], 0.0), _poly_value(co[1], 1.0)]
-    at_absolute = [_poly_value(co[1], 1.0), _poly_value(co[1], 2.0),
-                   _poly_value(co[1], 1.0, 1), _poly_value(co[1], 2.0, 1)]
-    if (not np.allclose(at_local, q[1:], atol=1e-9)
-            and np.allclose(at_absolute, [q[1], q[2], qd[1], qd[2]], atol=1e-9)):
-        c.check(False, "", "interval 2 is written in powers of t; (4.2.3) uses tau = t - t_k = t - 1")
+    before, after = _acceleration_sides(v)
+    hint = ""
+    if v == PROBLEM_4_2_2["qd"][1]:
+        hint = "that is the table's velocity, whose cubics jump; "
+    c.check(_close(before, after), f"with q'(1) = {v:g}, q'' is continuous at t = 1 s",
+            f"{hint}with q'(1) = {v:g}, q'' jumps at t = 1 s from {before:.4g} to {after:.4g} units/s^2: "
+            "write q'' at both sides of t = 1 with q'(1) as a symbol, and solve")
     return c.done(show)
 
 
-def check_4_2_3(velocities, t_blend=0.2, show=True):
-    """Problem 4.2-3: LFPB through the via points of Problem 4.2-2, cruise velocities.
+# --- Problem 4.2-3 -----------------------------------------------------------------------------
+
+_BLEND_TIMES = (0.05, 0.1, 0.2, 0.3, 0.45, 0.5)
+
+
+def check_4_2_3(velocities, show=True):
+    """Problem 4.2-3: cruise velocities of the LFPB through the via points of Problem 4.2-2.
 
     Parameters
     ----------
-    velocities : array_like, shape (2,)
-        Linear-segment velocity v of each interval for the blend time
-        ``t_blend`` (the same on both intervals).
-    t_blend : float
-        The blend time used (s), 0 < t_b <= 0.5 for these 1 s intervals.
+    velocities : pair of sympy expressions
+        ``(v_first, v_second)``: the velocity v of the linear part of each
+        interval as a function of the blend time ``t_b`` (a symbol named
+        t_b), from the consistency condition.  Evaluated for several blend
+        times in (0, T/2]; a wrong value is answered by the distance the
+        blends and the line would cover with it.
+    show : bool
+        Print the list of checks.
+
+    Returns
+    -------
+    bool
     """
-    c = Checklist("Problem 4.2-3")
-    if _not_done(c, velocities):
+    title = "Problem 4.2-3"
+    if _not_done(title, velocities, show):
+        return False
+    c = Checklist(title)
+    if not isinstance(velocities, (tuple, list)) or len(velocities) != 2:
+        c.check(False, "", "give a pair (v_first, v_second) of sympy expressions in t_b")
         return c.done(show)
-    v = np.ravel(np.asarray(velocities, dtype=float))
-    if v.shape != (2,):
-        c.check(False, "", f"give two velocities (one per interval), got shape {v.shape}")
-        return c.done(show)
-    times, q, qd = (np.array(PROBLEM_4_2_2[k]) for k in ("times", "q", "qd"))
-    if not 0 < t_blend <= 0.5:
-        c.check(False, "", f"t_b = {t_blend:g} s is infeasible: it must lie in (0, T/2] = (0, 0.5] s")
-        return c.done(show)
-    for k in range(2):
-        co = paths.lfpb_coefficients(times[k], times[k + 1], q[k], q[k + 1], qd[k], qd[k + 1], t_blend=t_blend)
-        T = times[k + 1] - times[k]
-        rest = (q[k + 1] - q[k]) / (T - t_blend)
-        ok = abs(v[k] - co.v) < 1e-9 * max(1.0, abs(co.v))
-        hint = ""
-        if not ok and abs(v[k] - rest) < 1e-9 * max(1.0, abs(rest)):
-            hint = (" -- that is the rest-to-rest value (q_k+1 - q_k)/(T - t_b); with via velocities the "
-                    "blends add t_b (qdot_k + qdot_k+1)/2 to the distance, see the consistency condition")
-        c.check(ok, f"interval {k + 1}: v = {co.v:.6g} for t_b = {t_blend:g} s",
-                f"interval {k + 1}: expected v = {co.v:.6g}, got {v[k]:.6g}{hint}")
+    times, q, qd = (PROBLEM_4_2_2[key] for key in ("times", "q", "qd"))
+    for k, answer in enumerate(velocities):
+        expr = _expression(c, answer, ("t_b",), f"v of interval {k + 1}")
+        if expr is None:
+            continue
+        T, dq, v0, v1 = times[k + 1] - times[k], q[k + 1] - q[k], qd[k], qd[k + 1]
+        hint = None
+        for tb in _BLEND_TIMES:
+            got = _value(expr, t_b=tb)
+            if _close(got, (dq - tb * (v0 + v1) / 2) / (T - tb)):
+                continue
+            if "t_b" not in {s.name for s in expr.free_symbols}:
+                hint = "your v does not depend on t_b, but the consistency condition ties v to t_b"
+            elif all(_close(_value(expr, t_b=x), dq / (T - x)) for x in _BLEND_TIMES):
+                hint = ("that is the rest-to-rest value (q_k+1 - q_k)/(T - t_b); with via velocities the "
+                        "blends cover t_b (qdot_k + qdot_k+1)/2 more, see the consistency condition")
+            elif not math.isfinite(got):
+                hint = f"your v is not a finite real number at t_b = {tb:g} s"
+            else:
+                covered = (v0 + got) / 2 * tb + got * (T - 2 * tb) + (got + v1) / 2 * tb
+                hint = (f"at t_b = {tb:g} s your v = {got:.4g}: the two blends and the line would cover "
+                        f"{covered:.4g} units, but the interval needs q_k+1 - q_k = {dq:g}")
+            break
+        c.check(hint is None, f"interval {k + 1}: v(t_b) right for t_b from {_BLEND_TIMES[0]:g} "
+                              f"to {_BLEND_TIMES[-1]:g} s", f"interval {k + 1}: {hint}")
     return c.done(show)
 
 
-def check_4_2_4(quintic_coefficients, show=True):
+# --- Problem 4.2-4 -----------------------------------------------------------------------------
+
+_QUINTIC_SYMBOLS = ("tau", "T", "q_0", "q_1", "v_0", "v_1", "a_0", "a_1")
+
+
+def check_4_2_4(q_quintic, show=True):
     """Problem 4.2-4: the quintic matching q, q', q'' at both ends of an interval.
 
     Parameters
     ----------
-    quintic_coefficients : callable
-        ``f(T, q0, q1, v0, v1, a0, a1)`` -> (c0, ..., c5) of
-        q(tau) = c0 + c1 tau + ... + c5 tau^5 on [0, T].  Tested on random
-        numbers; each of the six conditions is reported.
+    q_quintic : sympy expression
+        q(tau) on [0, T], a polynomial of degree 5 in the local time ``tau``
+        whose coefficients are expressions in ``T, q_0, q_1, v_0, v_1, a_0,
+        a_1`` (symbols matched by name).  Each of the six conditions is
+        tested on six sets of numbers and reported.
+    show : bool
+        Print the list of checks.
+
+    Returns
+    -------
+    bool
     """
-    c = Checklist("Problem 4.2-4")
-    if _not_done(c, quintic_coefficients):
+    import sympy as sp
+
+    title = "Problem 4.2-4"
+    if _not_done(title, q_quintic, show):
+        return False
+    c = Checklist(title)
+    expr = _expression(c, q_quintic, _QUINTIC_SYMBOLS, "q(tau)")
+    if expr is None or not _polynomial_in(c, expr, "tau", 5, "q(tau)"):
         return c.done(show)
-    if not callable(quintic_coefficients):
-        c.check(False, "", "give a function f(T, q0, q1, v0, v1, a0, a1) returning six coefficients")
-        return c.done(show)
+    tau = _symbol(expr, "tau")
+    derivs = [expr, sp.diff(expr, tau), sp.diff(expr, tau, 2)]
     rng = np.random.default_rng(42)
     cases = [(1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)] + [
         (float(rng.uniform(0.5, 3.0)), *map(float, rng.uniform(-2, 2, 6))) for _ in range(5)]
-    names = ("q(0) = q0", "q'(0) = v0", "q''(0) = a0", "q(T) = q1", "q'(T) = v1", "q''(T) = a1")
-    failures = {name: None for name in names}
+    names = ("q(0) = q_0", "q'(0) = v_0", "q''(0) = a_0", "q(T) = q_1", "q'(T) = v_1", "q''(T) = a_1")
+    failures = dict.fromkeys(names)
     for T, q0, q1, v0, v1, a0, a1 in cases:
-        try:
-            co = np.asarray(quintic_coefficients(T, q0, q1, v0, v1, a0, a1), dtype=float).ravel()
-        except Exception as exc:
-            c.check(False, "", f"your function raised {type(exc).__name__}: {exc}")
-            return c.done(show)
-        if co.size != 6:
-            c.check(False, "", f"a quintic has six coefficients c0..c5, your function returned {co.size}")
-            return c.done(show)
-        got = [_poly_value(co, 0.0), _poly_value(co, 0.0, 1), _poly_value(co, 0.0, 2),
-               _poly_value(co, T), _poly_value(co, T, 1), _poly_value(co, T, 2)]
-        want = [q0, v0, a0, q1, v1, a1]
-        for name, g, w in zip(names, got, want):
-            if abs(g - w) > 1e-8 * max(1.0, abs(w)) and failures[name] is None:
-                failures[name] = f"with T={T:.3g}, q0={q0:.3g}, q1={q1:.3g}, v0={v0:.3g}, v1={v1:.3g}, " \
-                                 f"a0={a0:.3g}, a1={a1:.3g}: got {g:.6g}, want {w:.6g}"
+        data = dict(T=T, q_0=q0, q_1=q1, v_0=v0, v_1=v1, a_0=a0, a_1=a1)
+        wants = (q0, v0, a0, q1, v1, a1)
+        for j, (name, want) in enumerate(zip(names, wants)):
+            got = _value(derivs[j % 3], tau=0.0 if j < 3 else T, **data)
+            if not _close(got, want, 1e-8) and failures[name] is None:
+                failures[name] = (f"with T={T:.3g}, q_0={q0:.3g}, q_1={q1:.3g}, v_0={v0:.3g}, v_1={v1:.3g}, "
+                                  f"a_0={a0:.3g}, a_1={a1:.3g} it gives {got:.6g}, not {want:.3g}")
     for name in names:
-        c.check(failures[name] is None, name, f"{name} fails {failures[name]}")
+        c.check(failures[name] is None, name, f"{name} fails: {failures[name]}")
+    return c.done(show)
+
+
+def check_4_2_4b(v_peak, show=True):
+    """Problem 4.2-4 (b): the peak velocity of the rest-to-rest quintic.
+
+    Parameters
+    ----------
+    v_peak : sympy expression
+        The largest velocity (signed: negative for q_1 < q_0) of the quintic
+        with v_0 = v_1 = a_0 = a_1 = 0, in the symbols ``q_0, q_1, T``.
+    show : bool
+        Print the list of checks.
+
+    Returns
+    -------
+    bool
+    """
+    title = "Problem 4.2-4 (b)"
+    if _not_done(title, v_peak, show):
+        return False
+    c = Checklist(title)
+    expr = _expression(c, v_peak, ("q_0", "q_1", "T"), "the peak velocity")
+    if expr is None:
+        return c.done(show)
+    for q0, q1, T in ((0.0, 1.0, 1.0), (2.0, 5.0, 3.0), (2.0, -1.0, 0.5)):
+        got, h = _value(expr, q_0=q0, q_1=q1, T=T), q1 - q0
+        label = f"q_0 = {q0:g}, q_1 = {q1:g}, T = {T:g} s"
+        if _close(got, 15 * h / (8 * T)):
+            c.check(True, label)
+            continue
+        if _close(got, 1.5 * h / T):
+            hint = "that is the peak velocity of the rest-to-rest cubic; use the quintic"
+        elif _close(got, h / T):
+            hint = "that is the average velocity (q_1 - q_0)/T; the peak is higher"
+        elif _close(abs(got), abs(15 * h / (8 * T))):
+            hint = "the joint moves backwards here: give the signed velocity"
+        else:
+            hint = ("by symmetry the velocity of a rest-to-rest quintic peaks at tau = T/2; "
+                    "evaluate q'(T/2) of your quintic with v_0 = v_1 = a_0 = a_1 = 0")
+        c.check(False, "", f"{label}: your value {got:.4g} -- {hint}")
     return c.done(show)
