@@ -653,11 +653,10 @@ def minimum_time(q0, qf, a_max, v0=0.0, vf=0.0, t0=0.0):
     t_s = t0 + sqrt(|q_f - q_0| / a_max) (4.2.11; the book assumes
     q_f > q_0, the absolute value covers moves in either direction).
 
-    With nonzero end velocities (Problem 4.2-1) the switching velocity is
-    v_s = +-sqrt(sigma a_max (q_f - q_0) + (v0^2 + vf^2) / 2) and
-    t_s = t0 + sigma (v_s - v0) / a_max,  t_f = t_s + sigma (v_s - vf) / a_max,
-    where sigma = +-1 is the sign of the first acceleration; the fastest
-    sign choice with both phases of nonnegative length is used.  There is no
+    With nonzero end velocities (Problem 4.2-1, derived in notebook 4.2) the
+    first phase accelerates at sigma a_max and the second at -sigma a_max,
+    sigma = +-1; the fastest sign choice with both phases of nonnegative
+    length is used.  There is no
     velocity limit, and each joint moves independently (joints arrive at
     their own t_arrive and then coast at vf).
 
