@@ -73,13 +73,18 @@ def step_choices(T, largest=0.02, unit=1e-3):
     return [round(s, 12) for s in out] or [float(T)]
 
 
+def _nearest_choice(T, T_R):
+    """The step of :func:`step_choices` (T) nearest to T_R (on a log scale)."""
+    return min(step_choices(T), key=lambda s: abs(math.log(s / T_R)))
+
+
 def _snap(T, T_R):
-    """The divisor of T (from :func:`step_choices`, or T / m) nearest to T_R."""
-    choices = step_choices(T)
-    best = min(choices, key=lambda s: abs(math.log(s / T_R)))
-    if abs(best - T_R) <= 1e-12 * T_R:
-        return best
-    m = max(1, round(T / T_R))                   # off the grid: the nearest T / m
+    """T_R itself if it divides T, else the nearest step that does (a choice, or T / m)."""
+    m = round(T / T_R)
+    if m >= 1 and abs(m * T_R - T) <= 1e-9 * T:
+        return T_R
+    best = _nearest_choice(T, T_R)
+    m = max(1, m)                                # off the grid: the nearest T / m may be closer
     return T / m if abs(T / m - T_R) < abs(best - T_R) else best
 
 
@@ -147,7 +152,8 @@ def digital_loop(run, poles=None, t_final=2.0):
             else:
                 verdict = f"sampled loop stable: |z| = {rho:.3f}"
         if res.status != "ok":
-            axes[0].set_title(f"⚠ unstable: {res.status}", color="tab:red", fontsize=10)
+            axes[0].set_title(f"⚠ unstable: {res.status}" + (f" ({verdict})" if verdict else ""),
+                              color="tab:red", fontsize=10)
             axes[0].set_ylim(-1.0, 1.0)
             return f"⚠ {head}: {res.status}; {verdict or 'the sample period is too long for these gains'}{snapped}"
         color = "tab:red" if verdict.startswith("sampled loop unstable") else "black"
@@ -179,7 +185,7 @@ def digital_loop_controls(T=0.1, T_R=0.005, kp=100.0, kv=20.0):
 
     T_w = w.FloatSlider(value=T, min=0.005, max=0.15, step=0.005, readout_format=".3f",
                         description="T (s)", style=style, layout=layout)
-    T_R_w = w.SelectionSlider(options=options(T), value=_snap(T, T_R), description="T_R",
+    T_R_w = w.SelectionSlider(options=options(T), value=_nearest_choice(T, T_R), description="T_R",
                               style=style, layout=layout)
     kp_w = w.FloatSlider(value=kp, min=10.0, max=800.0, step=10.0, description="k_p (1/s²)",
                          style=style, layout=layout)
@@ -188,9 +194,8 @@ def digital_loop_controls(T=0.1, T_R=0.005, kp=100.0, kv=20.0):
 
     def follow(change):
         previous = T_R_w.value
-        with T_R_w.hold_trait_notifications():
-            T_R_w.options = options(change["new"])
-            T_R_w.value = _snap(change["new"], previous)
+        T_R_w.options = options(change["new"])
+        T_R_w.value = _nearest_choice(change["new"], previous)
 
     T_w.observe(follow, names="value")
     return {"T": T_w, "T_R": T_R_w, "kp": kp_w, "kv": kv_w}
@@ -335,7 +340,7 @@ def _reference(rhs, x0, t):
     from scipy.integrate import solve_ivp
 
     sol = solve_ivp(rhs, (0.0, float(t[-1])), np.asarray(x0, float), method="DOP853", t_eval=t,
-                    rtol=1e-11, atol=1e-12)
+                    rtol=1e-10, atol=1e-11)
     return sol.y.T
 
 
@@ -454,14 +459,16 @@ def check_4_3_2(runs, cycle=None, show=True):
         if not c.check(np.allclose(x[0], (0.1, 0.1), atol=1e-12), f"alpha = {alpha}: starts at (0.1, 0.1)",
                        f"alpha = {alpha}: the run must start at x(0) = (0.1, 0.1), got {tuple(x[0])}"):
             continue
-        ref = _reference(lambda _, s, a=alpha: [s[1], -a * (s[0] ** 2 - 1.0) * s[1] - s[0]], x[0], t)
-        err = float(np.abs(x - ref).max())
+        every = np.unique(np.linspace(0, t.size - 1, min(t.size, 2001)).round().astype(int))
+        t_c, x_c = t[every], x[every]                        # compared at up to 2001 of the times
+        ref = _reference(lambda _, s, a=alpha: [s[1], -a * (s[0] ** 2 - 1.0) * s[1] - s[0]], x[0], t_c)
+        err = float(np.abs(x_c - ref).max())
         ok = err <= 1e-2
         hint = ""
         if not ok:
             other = 0.8 if alpha == 0.1 else 0.1
-            ref_other = _reference(lambda _, s, a=other: [s[1], -a * (s[0] ** 2 - 1.0) * s[1] - s[0]], x[0], t)
-            if np.abs(x - ref_other).max() <= 1e-2:
+            ref_other = _reference(lambda _, s, a=other: [s[1], -a * (s[0] ** 2 - 1.0) * s[1] - s[0]], x[0], t_c)
+            if np.abs(x_c - ref_other).max() <= 1e-2:
                 hint = f" -- it looks like the run for alpha = {other}: check which run goes where"
             elif np.abs(x[len(t) // 2:, 0]).max() < 0.5:
                 hint = (" -- your oscillation dies out: the term -alpha (x1^2 - 1) x2 must pump energy in "
@@ -473,7 +480,7 @@ def check_4_3_2(runs, cycle=None, show=True):
         if not c.check(ok, f"alpha = {alpha}: the run agrees with an independent integration (max error {err:.1e})",
                        f"alpha = {alpha}: the run differs from an independent integration by up to {err:.3g}{hint}"):
             continue
-        settled = _cycle(t, ref[:, 0])[2]
+        settled = _cycle(t_c, ref[:, 0])[2]
         amp, per, _ = _cycle(t, x[:, 0])                    # measured on the student's own run
         if not c.check(settled, f"alpha = {alpha}: the run is long enough for the cycle to settle",
                        f"alpha = {alpha}: at t = {t[-1]:g} s the oscillation is still growing -- run longer "

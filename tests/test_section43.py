@@ -1,21 +1,24 @@
 # test_section43.py - tests of ctlib.section43 (notebook 4.3: computer simulation).
-"""The notebook's numerical experiments against independent facts (closed forms, exact
-solutions, published Van der Pol values), its dashboards through update(), and the
-Problem 4.3-x check functions with right and wrong answers."""
+"""The notebook's dashboards through update() (every slider moved, plotted data compared with a
+direct computation) and the Problem 4.3-x checks with right answers (from closed forms and
+integrations written here) and wrong ones (each gets its hint, never the expected value)."""
 import math
 import time
 
 import numpy as np
 import pytest
-import sympy as sp
 
 import ctlib
 from ctlib import section43 as s43
+from ctlib.dashboards import Dashboard
 
 
 @pytest.fixture(scope="module")
 def arm():
     return ctlib.arms.two_link_planar()
+
+
+REFERENCE_44 = ctlib.paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])
 
 
 def timed(update, **params):
@@ -26,287 +29,312 @@ def timed(update, **params):
     return text
 
 
-# --- state-space form and conditioning ------------------------------------------------------
-
-def test_implicit_state_space_matches_the_numeric_model(arm):
-    x, E, f, tau, tau_d = s43.implicit_state_space(arm)
-    assert E.shape == (4, 4) and f.shape == (4, 1) and x.shape == (4, 1)
-    assert E[:2, :2] == sp.eye(2) and E[:2, 2:] == sp.zeros(2, 2)
-    values = {s: arm.values[str(s)] for s in arm.symbolic.params}
-    rng = np.random.default_rng(3)
-    q, qd, t_, td_ = (rng.standard_normal(2) for _ in range(4))
-    point = dict(zip(list(x), [*q, *qd]))
-    point.update(zip(list(tau), t_))
-    point.update(zip(list(tau_d), td_))
-    E_num = np.array(E.subs(values).subs(point), dtype=float)
-    f_num = np.array(f.subs(values).subs(point), dtype=float).ravel()
-    np.testing.assert_allclose(E_num[2:, 2:], arm.M(q), atol=1e-12)
-    np.testing.assert_allclose(f_num[:2], qd)
-    np.testing.assert_allclose(f_num[2:], -arm.N(q, qd) + t_ - td_, atol=1e-12)
-    # Solving E x' = f gives the forward dynamics.
-    np.testing.assert_allclose(np.linalg.solve(E_num, f_num)[2:], arm.forward_dynamics(q, qd, t_, td_), atol=1e-10)
-
-
-def test_condition_numbers_closed_form(arm):
-    kappa = s43.condition_numbers(arm, np.array([0.0, np.pi, np.pi / 2]))
-    assert kappa[0] == pytest.approx(17 + 12 * math.sqrt(2))       # eigenvalues 3 +- 2 sqrt 2
-    assert kappa[1] == pytest.approx(1.0)                           # M = I when folded
-    M = np.array([[3.0, 1.0], [1.0, 1.0]])                          # theta2 = pi/2
-    w = np.linalg.eigvalsh(M)
-    assert kappa[2] == pytest.approx(w[1] / w[0])
-    # A lighter first link makes the stretched arm worse, roughly like 1 / m1.
-    assert s43.condition_numbers(arm.with_params(m1=1e-4), 0.0) == pytest.approx(25 / 1e-4, rel=1e-3)
-
-
-def test_solve_versus_inverse(arm):
-    good = s43.solve_vs_inverse(arm.M([0.0, 1.0]), n_samples=30)
-    for name in ("solve", "cholesky", "lstsq", "inverse", "adjugate"):
-        assert good[name]["forward"] < 1e-14 and good[name]["residual_max"] < 1e-14
-    bad = s43.solve_vs_inverse(arm.with_params(m1=1e-8).M([0.0, 0.0]), n_samples=30)
-    assert bad["kappa"] == pytest.approx(2.5e9, rel=1e-3)
-    assert bad["solve"]["residual_max"] < 1e-14 and bad["cholesky"]["residual_max"] < 1e-14
-    assert bad["inverse"]["residual"] > 1e-10 and bad["adjugate"]["residual"] > 1e-10
-    for name in ("solve", "inverse"):                         # forward errors ~ kappa * eps for all
-        assert 1e-10 < bad[name]["forward"] < 1e-6
-    three = s43.solve_vs_inverse(np.diag([1.0, 2.0, 4.0]), n_samples=5)
-    assert "adjugate" not in three
-
-
-def test_time_solve_vs_inverse_returns_positive_times(arm):
-    timing = s43.time_solve_vs_inverse(arm, n_batch=200, n_single=20)
-    assert set(timing) == {"solve (batched)", "inverse (batched)", "solve (one)", "inverse (one)"}
-    assert all(0 < t < 1e-2 for t in timing.values())
-    print({k: f"{1e6 * v:.2f} us" for k, v in timing.items()})
-
-
-# --- Runge-Kutta ---------------------------------------------------------------------------
-
-def test_rk4_step_is_fourth_order_taylor_for_exponential_growth():
-    h = 0.3
-    x = s43.rk4_step(lambda t, x: x, 0.0, np.array([1.0]), h)
-    assert x[0] == pytest.approx(1 + h + h**2 / 2 + h**3 / 6 + h**4 / 24, abs=1e-15)
-    # Integrates any quartic in t exactly (Simpson's rule is exact to degree 3; RK4 here too).
-    x = s43.rk4_step(lambda t, x: np.array([3 * t**2 - 2 * t]), 1.0, np.array([0.0]), 0.5)
-    assert x[0] == pytest.approx((1.5**3 - 1.5**2) - (1.0 - 1.0), abs=1e-14)
-
-
-def test_rk4_global_error_shrinks_like_h4():
-    f = lambda t, x: np.array([x[1], -x[0]])                    # noqa: E731  harmonic oscillator
-    errs = []
-    for dt in (0.1, 0.05):
-        t, x = s43.rk4(f, np.array([1.0, 0.0]), 10.0, dt)
-        errs.append(abs(x[-1, 0] - math.cos(10.0)))
-    assert 14 < errs[0] / errs[1] < 18
-    assert t[-1] == pytest.approx(10.0) and x.shape == (201, 2)
-    with pytest.raises(ValueError, match="must divide"):
-        s43.rk4(f, np.zeros(2), 1.0, 0.3)
-
-
-X0 = np.array([np.pi / 3, -np.pi / 4, 0.0, 0.0])
-
-
-def test_step_size_errors_are_fourth_order(arm):
-    dts = np.array([0.004, 0.002, 0.001])
-    errors, ref = s43.step_size_errors(arm, X0, 2.0, dts, reference_dt=2.5e-4)
-    assert ref.ok and ref.dt == 2.5e-4
-    ratios = errors[:-1] / errors[1:]
-    assert np.all((ratios > 10) & (ratios < 24))
-
-
-def test_energy_drift_slope_is_about_four(arm):
-    drift, slope = s43.energy_drift(arm, X0, 2.0, np.array([0.008, 0.004, 0.002]))
-    assert np.all(np.diff(drift) < 0)
-    assert 3.6 < slope < 4.4
-    # With friction the energy is not conserved: the same measure sees a large loss.
-    damped = arm.with_params(fv1=0.5, fv2=0.5)
-    drift_damped, _ = s43.energy_drift(damped, X0, 2.0, np.array([0.004, 0.002]))
-    assert drift_damped.min() > 1e3 * drift.max()
+def test_no_library_shortcut_to_the_exercises():
+    for name in ("rk4", "rk4_step", "van_der_pol", "limit_cycle", "flexible_coupling_rhs",
+                 "flexible_coupling_exact", "flexible_coupling_matrices", "twist_frequency"):
+        assert not hasattr(s43, name), name
 
 
 # --- the digital loop ------------------------------------------------------------------------
 
-def test_digital_loop_dashboard(arm):
-    update, fig = s43.digital_loop(arm)
+def test_step_choices_divide_the_period():
+    assert s43.step_choices(0.1) == [0.001, 0.002, 0.004, 0.005, 0.01, 0.02]
+    assert s43.step_choices(0.035) == [0.001, 0.005, 0.007]
+    assert s43.step_choices(0.005) == [0.001, 0.005]
+    for T in np.arange(0.005, 0.1501, 0.005):
+        for step in s43.step_choices(T):
+            m = T / step
+            assert abs(m - round(m)) < 1e-9 and step <= 0.02
+    assert s43.step_choices(0.0025) == [0.0025]                     # no whole millisecond divides it
+
+
+def lib_run(arm):
+    """A direct simulation of the sampled loop, with ctlib.simulate (what the dashboard must plot)."""
+    def run(T, T_R, kp, kv, t_final):
+        ctl = ctlib.controllers.digital_computed_torque(arm, kp, kv)
+        return ctlib.simulate(arm, ctl, REFERENCE_44, t_final, dt=T_R, Ts=T)
+    return run
+
+
+def sampled_poles(kp, kv, T):
+    """Poles of e'' = -(kp e_k + kv e'_k) held over one period (written out here)."""
+    Phi = np.array([[1 - kp * T**2 / 2, T - kv * T**2 / 2], [-kp * T, 1 - kv * T]])
+    return np.linalg.eigvals(Phi)
+
+
+def test_digital_loop_dashboard_plots_the_run_of_every_slider(arm):
+    run = lib_run(arm)
+    update, fig = s43.digital_loop(run, poles=sampled_poles, t_final=2.0)
     text = timed(update)
-    timed(update)
-    assert text.startswith("T = 100 ms, T_R = 5 ms (20 RK4 steps per sample)")
-    e_line, e_samples = fig.axes[0].get_lines()[:2]
-    t, e1 = e_line.get_data()
-    assert t.size == 401 and t[-1] == pytest.approx(2.0)
-    ts, _ = e_samples.get_data()
-    np.testing.assert_allclose(ts, np.arange(21) * 0.1, atol=1e-12)       # the sampling instants
-    tau_line = fig.axes[1].get_lines()[0]
-    tau = tau_line.get_ydata()
-    held = tau[1:20]                                                       # within the first period
-    assert np.all(held == tau[0])                                          # zero-order hold
-    text = timed(update, T=0.02, T_R=0.002)
-    assert "10 RK4 steps per sample" in text
-    text = timed(update, T=0.02, T_R=0.003)
-    assert text.startswith("⚠ T = 0.02 s, T_R = 0.003 s:") and "does not divide the sample period" in text
-    assert len(e_line.get_xdata()) == 0
+    assert text.startswith("T = 100 ms, T_R = 5 ms (20 RK4 steps per sample), kp = 100, kv = 20")
+    assert "on its stability limit" in text
+    ax_e, ax_tau = fig.axes
+    cases = [dict(), dict(T=0.05), dict(T=0.05, T_R=0.002), dict(T=0.05, kp=200.0), dict(T=0.05, kv=30.0)]
+    for params in cases:
+        values = dict(dict(T=0.1, T_R=0.005, kp=100.0, kv=20.0), **params)
+        text = timed(update, **values)
+        direct = run(values["T"], values["T_R"], values["kp"], values["kv"], 2.0)
+        m = round(values["T"] / values["T_R"])
+        assert f"({m} RK4 steps per sample)" in text
+        for ax, key in ((ax_e, "e"), (ax_tau, "tau")):
+            lines = ax.get_lines()
+            for i in range(2):
+                t, y = lines[2 * i].get_data()
+                np.testing.assert_array_equal(t, direct.t)
+                np.testing.assert_allclose(y, getattr(direct, key)[:, i], rtol=0, atol=1e-12)
+                ts, ys = lines[2 * i + 1].get_data()                       # the samples t = kT
+                np.testing.assert_allclose(ts, np.arange(0.0, 2.0 + 1e-9, values["T"]), atol=1e-12)
+                np.testing.assert_allclose(ys, getattr(direct, key)[::m, i], atol=1e-12)
+    tau = ax_tau.get_lines()[0].get_ydata()
+    assert np.all(tau[1:10] == tau[0])                                     # zero-order hold (m = 10)
+    assert "stable: |z| = " in update(T=0.05) and "unstable" not in update(T=0.05)
+
+
+def test_digital_loop_dashboard_snaps_the_step_and_reports_instability(arm):
+    run = lib_run(arm)
+    update, fig = s43.digital_loop(run, poles=sampled_poles)
+    text = timed(update, T=0.02, T_R=0.003)                   # 3 ms does not divide 20 ms
+    assert "T_R = 3 ms does not divide T: moved to" in text
+    t = fig.axes[0].get_lines()[0].get_xdata()
+    m = 0.02 / (t[1] - t[0])
+    assert abs(m - round(m)) < 1e-6 and f"({round(m)} RK4 steps per sample)" in text
+    direct = run(0.02, 0.02 / round(m), 100.0, 20.0, 2.0)
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), direct.e[:, 0], atol=1e-12)
+    update(T=0.1, T_R=0.0013)                                 # snapped to T / m or a whole-ms divisor
+    t = fig.axes[0].get_lines()[0].get_xdata()
+    assert abs(0.1 / (t[1] - t[0]) - round(0.1 / (t[1] - t[0]))) < 1e-6
     text = timed(update, T=0.15, T_R=0.005)
-    assert text.startswith("⚠ T = 0.15 s: diverged at t =")
+    assert text.startswith("⚠ T = 150 ms") and "diverged at t =" in text and "unstable: |z| =" in text
+    assert fig.axes[0].get_title().startswith("⚠ unstable: diverged at t =")
+    text = timed(update, T=0.1, kv=25.0)                      # T kv = 2.5 > 2
+    assert "sampled loop unstable" in text and fig.axes[0].title.get_color() == "tab:red"
+    update_plain, _ = s43.digital_loop(run)                   # without a pole function
+    assert "max |e|" in update_plain(T=0.05)
 
 
-def test_digital_loop_error_between_samples_exceeds_error_at_samples(arm):
-    update, fig = s43.digital_loop(arm)
-    text = update(T=0.1, T_R=0.005)
-    at_samples, between = (float(v) for v in
-                           text.split("max |e| = ")[1].replace(" rad at the samples, ", " ").split()[:2])
-    assert between > 3 * at_samples
-    text = update(T=0.02, T_R=0.002)
-    at_samples, between = (float(v) for v in
-                           text.split("max |e| = ")[1].replace(" rad at the samples, ", " ").split()[:2])
-    assert between < 1.1 * at_samples
+def test_digital_loop_controls_offer_only_divisors(arm):
+    controls = s43.digital_loop_controls()
+    assert [v for _, v in controls["T_R"].options] == s43.step_choices(0.1)
+    seen = []
+    dash = Dashboard(lambda **p: seen.append(p) or "", ctlib.plots.new_figure()[0], **controls)
+    assert seen[-1] == dict(T=0.1, T_R=0.005, kp=100.0, kv=20.0)
+    dash.refresh(T=0.035)
+    assert [v for _, v in controls["T_R"].options] == s43.step_choices(0.035)
+    assert seen[-1]["T"] == 0.035 and seen[-1]["T_R"] == 0.005      # 5 ms divides 35 ms: kept
+    dash.refresh(T=0.12)
+    assert seen[-1]["T_R"] in s43.step_choices(0.12)
+    for T in (0.005, 0.045, 0.15):
+        dash.refresh(T=T)
+        assert seen[-1]["T_R"] in s43.step_choices(T)
+    dash.refresh(kp=300.0, kv=40.0)
+    assert seen[-1]["kp"] == 300.0 and seen[-1]["kv"] == 40.0
+
+
+# --- Van der Pol -----------------------------------------------------------------------------
+
+def vdp_rk4(alpha, x0=(0.1, 0.1), t_final=200.0, dt=0.01):
+    """Classical RK4 in plain floats (independent of the notebook's and the check's integrators)."""
+    n = int(round(t_final / dt))
+    x1, x2 = float(x0[0]), float(x0[1])
+    out = np.empty((n + 1, 2))
+    out[0] = x1, x2
+
+    def f(a, b):
+        return b, -alpha * (a * a - 1.0) * b - a
+
+    for i in range(1, n + 1):
+        k1 = f(x1, x2)
+        k2 = f(x1 + dt / 2 * k1[0], x2 + dt / 2 * k1[1])
+        k3 = f(x1 + dt / 2 * k2[0], x2 + dt / 2 * k2[1])
+        k4 = f(x1 + dt * k3[0], x2 + dt * k3[1])
+        x1 += dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        x2 += dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        out[i] = x1, x2
+    return np.arange(n + 1) * dt, out
+
+
+def test_van_der_pol_dashboard_plots_the_run_of_its_slider():
+    calls = []
+
+    def run(alpha, x0, t_final, dt):
+        calls.append((alpha, t_final, dt))
+        return vdp_rk4(alpha, x0, t_final, dt)
+
+    envelope = lambda alpha, r0, t: 2.0 / np.sqrt(1.0 + (4.0 / r0**2 - 1.0) * np.exp(-alpha * t))  # noqa: E731
+    update, fig = s43.van_der_pol_dashboard(run, envelope=envelope)
+    ax_t, ax_p = fig.axes
+    for alpha in (0.1, 0.05, 0.8, 3.0):
+        text = timed(update, alpha=alpha)
+        t_final = min(240.0, max(60.0, 12.0 / alpha))
+        assert calls[-1] == (alpha, t_final, 0.025)
+        t, x = vdp_rk4(alpha, (0.1, 0.1), t_final, 0.025)
+        l1, l2, env = ax_t.get_lines()[:3]
+        np.testing.assert_allclose(l1.get_xdata(), t)
+        np.testing.assert_allclose(l1.get_ydata(), x[:, 0])
+        np.testing.assert_allclose(l2.get_ydata(), x[:, 1])
+        np.testing.assert_allclose(ax_p.get_lines()[0].get_xdata(), x[:, 0])
+        np.testing.assert_allclose(ax_p.get_lines()[0].get_ydata(), x[:, 1])
+        if alpha <= 0.3:
+            np.testing.assert_allclose(env.get_ydata(), envelope(alpha, math.hypot(0.1, 0.1), t))
+        else:
+            assert np.all(np.isnan(env.get_ydata()))
+        amplitude = float(text.split("max x1 = ")[1].split(",")[0])
+        assert (1.99 if alpha >= 0.1 else 1.5) < amplitude < 2.03
+        assert f"alpha = {alpha:g}" in ax_t.get_title()
+    with pytest.raises(ValueError, match="alpha must be positive"):
+        update(alpha=0.0)
+    update_plain, fig_plain = s43.van_der_pol_dashboard(run)          # no envelope
+    update_plain(alpha=0.1)
+    assert np.all(np.isnan(fig_plain.axes[0].get_lines()[2].get_ydata()))
+
+
+def test_van_der_pol_dashboard_measures_the_published_cycle():
+    # mu = 1: amplitude 2.00862, period 6.66329 -- standard values of the Van der Pol limit cycle,
+    # found by many independent integrations (not by this code).
+    update, _ = s43.van_der_pol_dashboard(lambda a, x0, tf, dt: vdp_rk4(a, x0, 120.0, 0.01))
+    text = update(alpha=1.0)
+    amplitude = float(text.split("max x1 = ")[1].split(",")[0])
+    period = float(text.split("period = ")[1].split(" s")[0])
+    assert amplitude == pytest.approx(2.00862, abs=2e-4) and period == pytest.approx(6.66329, abs=2e-3)
 
 
 # --- Problem 4.3-1 ---------------------------------------------------------------------------
 
-def test_flexible_coupling_exact_solution_properties():
-    p = s43.FLEX
-    t = np.linspace(0.0, 3.0, 301)
-    x = s43.flexible_coupling_exact(t, **p)
-    J = p["J_m"] + p["J_L"]
-    # The shaft forces cancel in the total angular momentum: the mean angle moves as one body.
-    mean = (p["J_m"] * x[:, 0] + p["J_L"] * x[:, 1]) / J
-    np.testing.assert_allclose(mean, p["u"] * t**2 / (2 * J), atol=1e-10)
-    # The twist obeys a damped oscillator around the static twist u J_L / (k J).
-    A, B = s43.flexible_coupling_matrices(p["J_m"], p["J_L"], p["k"], p["b"])
-    J_eq = p["J_m"] * p["J_L"] / J
-    wn, zeta = math.sqrt(p["k"] / J_eq), p["b"] / (2 * math.sqrt(p["k"] * J_eq))
-    twist = x[:, 0] - x[:, 1]
-    wd = wn * math.sqrt(1 - zeta**2)
-    static = p["u"] * p["J_L"] / (p["k"] * J)
+def flex_closed_form(t, J_m, J_L, k, b, u):
+    """Step response from rest in closed form: common motion plus a damped twist."""
+    J = J_m + J_L
+    J_eq = J_m * J_L / J
+    wn, zeta = math.sqrt(k / J_eq), b / (2 * math.sqrt(k * J_eq))
+    wd, sigma = wn * math.sqrt(1 - zeta**2), zeta * wn
+    static = u * J_L / (k * J)
     phi = math.atan2(zeta, math.sqrt(1 - zeta**2))
-    closed = static * (1 - np.exp(-zeta * wn * t) * np.cos(wd * t - phi) / math.cos(phi))
-    np.testing.assert_allclose(twist, closed, atol=1e-10)
-    fine = np.linspace(0.0, 3.0, 3001)
-    x_fine = s43.flexible_coupling_exact(fine, **p)
-    assert s43.twist_frequency(fine, x_fine[:, 0] - x_fine[:, 1]) == pytest.approx(wd, rel=1e-4)
-    assert np.allclose(A @ np.array([1.0, 1.0, 0.0, 0.0]), 0.0) and B[2] == 1 / p["J_m"]
-    # Linear in the input; and from a twisted rest state with u = 0 the mean stays put.
-    np.testing.assert_allclose(s43.flexible_coupling_exact(t, **dict(p, u=2.5)), 2.5 * x, atol=1e-10)
-    free = s43.flexible_coupling_exact(t, **dict(p, u=0.0), x0=[0.1, 0.0, 0.0, 0.0])
-    np.testing.assert_allclose(p["J_m"] * free[:, 0] + p["J_L"] * free[:, 1], p["J_m"] * 0.1, atol=1e-12)
+    mean, mean_d = u * t**2 / (2 * J), u * t / J
+    twist = static * (1 - np.exp(-sigma * t) * np.cos(wd * t - phi) / math.cos(phi))
+    twist_d = static * np.exp(-sigma * t) * (sigma * np.cos(wd * t - phi) + wd * np.sin(wd * t - phi)) / math.cos(phi)
+    # theta_m = mean + (J_L / J) twist, theta_L = mean - (J_m / J) twist
+    return np.column_stack([mean + J_L / J * twist, mean - J_m / J * twist,
+                            mean_d + J_L / J * twist_d, mean_d - J_m / J * twist_d])
 
 
-def test_flexible_coupling_exact_on_uniform_and_scattered_times():
-    t = np.linspace(0.5, 2.5, 201)
-    scattered = np.random.default_rng(2).permutation(t)
-    uniform = s43.flexible_coupling_exact(t, **s43.FLEX)
-    np.testing.assert_allclose(s43.flexible_coupling_exact(scattered, **s43.FLEX),
-                               uniform[np.searchsorted(t, scattered)], atol=1e-11)
-    assert s43.flexible_coupling_exact(1.0, **s43.FLEX).shape == (4,)
+T_FLEX = np.linspace(0.0, 3.0, 1501)
 
 
-def test_flexible_coupling_rk4_matches_the_exact_solution():
-    p = s43.FLEX
-    t, x = s43.rk4(s43.flexible_coupling_rhs(**p), np.zeros(4), 1.0, 1e-3)
-    np.testing.assert_allclose(x, s43.flexible_coupling_exact(t, **p), atol=1e-9)
-    f = s43.flexible_coupling_rhs(p["J_m"], p["J_L"], p["k"], p["b"], lambda t: 2.0)
-    assert f(0.0, np.zeros(4))[2] == pytest.approx(2.0 / p["J_m"])
-
-
-def test_twist_frequency_of_a_pure_sinusoid():
-    t = np.linspace(0.0, 10.0, 10001)
-    assert s43.twist_frequency(t, 0.3 + np.sin(4.0 * t + 0.2)) == pytest.approx(4.0, rel=1e-5)
-    damped = 2.0 - np.exp(-0.3 * t) * np.cos(4.0 * t)
-    assert s43.twist_frequency(t, damped) == pytest.approx(4.0, rel=1e-4)
-    assert math.isnan(s43.twist_frequency(t[:50], t[:50]))
-
-
-def test_check_4_3_1(capsys):
-    p = s43.FLEX
-    t, x = s43.rk4(s43.flexible_coupling_rhs(**p), np.zeros(4), 3.0, 2e-3)
-    assert s43.check_4_3_1(t, x)
-    assert s43.check_4_3_1(t, x[:, :2])                           # angles only
+def test_check_4_3_1_accepts_the_closed_form(capsys):
+    x = flex_closed_form(T_FLEX, **s43.FLEX)
+    assert s43.check_4_3_1(T_FLEX, x)
+    assert "all 4 checks passed" in capsys.readouterr().out
+    other = dict(s43.FLEX, k=20.0, u=2.0)
+    assert s43.check_4_3_1(T_FLEX, flex_closed_form(T_FLEX, **other), params=other)
     capsys.readouterr()
-    t2, x2 = s43.rk4(s43.flexible_coupling_rhs(**dict(p, k=20.0)), np.zeros(4), 3.0, 2e-3)
-    assert not s43.check_4_3_1(t2, x2)
-    assert "instead of 11.2 rad/s" in capsys.readouterr().out
-    swapped = x[:, [1, 0, 3, 2]]
-    assert not s43.check_4_3_1(t, swapped)
+    assert s43.check_4_3_1(T_FLEX, x, show=False) and capsys.readouterr().out == ""
+
+
+def test_check_4_3_1_hints_without_the_answer(capsys):
+    p = s43.FLEX
+    stiff = flex_closed_form(T_FLEX, **dict(p, k=20.0))
+    assert not s43.check_4_3_1(T_FLEX, stiff)
+    out = capsys.readouterr().out
+    assert "compare with the damped frequency the transfer function above predicts" in out
+    assert "11.1" not in out and "11.2" not in out                 # the expected frequency is not given
+    assert not s43.check_4_3_1(T_FLEX, flex_closed_form(T_FLEX, **dict(p, J_L=0.8)))
+    assert "the shaft as a whole" in capsys.readouterr().out
+    swapped = flex_closed_form(T_FLEX, **p)[:, [1, 0, 3, 2]]
+    assert not s43.check_4_3_1(T_FLEX, swapped)
     assert "the load runs ahead of the motor" in capsys.readouterr().out
-    assert not s43.check_4_3_1(t[:500], x[:500])
+    x = flex_closed_form(T_FLEX, **p)
+    bad_v = x.copy()
+    bad_v[:, 2:] *= 1.1
+    assert not s43.check_4_3_1(T_FLEX, bad_v)
+    assert "the velocities are off" in capsys.readouterr().out
+    assert not s43.check_4_3_1(T_FLEX[:500], x[:500])
     assert "run at least 2 s" in capsys.readouterr().out
-    assert not s43.check_4_3_1(t, x.T)
-    assert "must have shape" in capsys.readouterr().out
+    assert not s43.check_4_3_1(T_FLEX, x.T)
+    assert "one row per time" in capsys.readouterr().out
+    blown = x.copy()
+    blown[-1, 0] = np.nan
+    assert not s43.check_4_3_1(T_FLEX, blown)
+    assert "blew up" in capsys.readouterr().out
+
+
+def test_check_4_3_1_not_done_is_one_line(capsys):
     assert s43.check_4_3_1(None, None) is False
-    assert "not done yet" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1 and "not done yet" in out
+    assert ctlib.exercises.check_4_3_1 is s43.check_4_3_1
 
 
 # --- Problem 4.3-2 ---------------------------------------------------------------------------
 
-def test_van_der_pol_with_alpha_zero_is_the_harmonic_oscillator():
-    t, x = s43.van_der_pol(0.0, (0.1, 0.1), 20.0, 0.01)
-    np.testing.assert_allclose(x[:, 0], 0.1 * np.cos(t) + 0.1 * np.sin(t), atol=1e-9)
-    np.testing.assert_allclose(x[:, 1], -0.1 * np.sin(t) + 0.1 * np.cos(t), atol=1e-9)
+def measured(t, x1, n=4):
+    """Amplitude and period from the last n sample maxima (a student's simple measurement)."""
+    i = np.flatnonzero((x1[1:-1] > x1[:-2]) & (x1[1:-1] >= x1[2:])) + 1
+    i = i[-n:]
+    return float(x1[i].mean()), float(np.diff(t[i]).mean())
 
 
-def test_van_der_pol_limit_cycle_matches_published_values():
-    # mu = 1: amplitude 2.00862, period 6.66329 -- the standard numerical values for the Van der Pol
-    # limit cycle at mu = 1, found by many independent integrations (not by this code).
-    t, x = s43.van_der_pol(1.0, (0.1, 0.1), 120.0, 0.01)
-    amplitude, period = s43.limit_cycle(t, x)
-    assert amplitude == pytest.approx(2.00862, abs=2e-4)
-    assert period == pytest.approx(6.66329, abs=2e-3)
-    t, x = s43.van_der_pol(0.1, (0.1, 0.1), 200.0, 0.01)
-    amplitude, period = s43.limit_cycle(t, x)
-    assert amplitude == pytest.approx(2.0, abs=1e-3)
-    assert period == pytest.approx(2 * math.pi * (1 + 0.1**2 / 16), abs=2e-3)   # small-alpha expansion
+@pytest.fixture(scope="module")
+def vdp_answer():
+    runs = {alpha: vdp_rk4(alpha) for alpha in (0.1, 0.8)}
+    cycle = {alpha: measured(t, x[:, 0]) for alpha, (t, x) in runs.items()}
+    return runs, cycle
 
 
-def test_limit_cycle_of_a_sine():
-    t = np.linspace(0.0, 50.0, 2001)
-    amplitude, period = s43.limit_cycle(t, 1.7 * np.sin(1.3 * t))
-    assert amplitude == pytest.approx(1.7, rel=1e-4)
-    assert period == pytest.approx(2 * math.pi / 1.3, rel=1e-4)
-    amplitude, period = s43.limit_cycle(t, np.exp(-t))                # no peak at all
-    assert math.isnan(period)
-
-
-def test_averaged_amplitude_solves_its_equation():
-    alpha, r0 = 0.1, 0.2
-    t = np.linspace(0.0, 150.0, 15001)
-    r = s43.averaged_amplitude(alpha, r0, t)
-    assert r[0] == pytest.approx(r0) and r[-1] == pytest.approx(2.0, abs=1e-3)
-    drdt = np.gradient(r, t)[1:-1]                                   # central differences
-    np.testing.assert_allclose(drdt, (alpha * r * (1 - r**2 / 4) / 2)[1:-1], atol=1e-7)
-
-
-def test_van_der_pol_dashboard():
-    update, fig = s43.van_der_pol_dashboard()
-    text = timed(update)
-    assert text.startswith("alpha = 0.1: limit cycle amplitude max x1 = 1.99")
-    for alpha in (0.05, 0.8, 3.0):
-        text = timed(update, alpha=alpha)
-        amplitude = float(text.split("max x1 = ")[1].split(",")[0])
-        assert 1.99 < amplitude < 2.03
-        assert "nan" not in text
-    t, x1 = fig.axes[0].get_lines()[0].get_data()
-    assert t[-1] == pytest.approx(60.0)                              # 12 / alpha, at least 60 s
-    ph_x, ph_y = fig.axes[1].get_lines()[0].get_data()
-    np.testing.assert_allclose(ph_x, x1)
-    with pytest.raises(ValueError, match="alpha must be positive"):
-        update(alpha=0.0)
-
-
-def test_check_4_3_2(capsys):
-    right = {}
-    for alpha in (0.1, 0.8):
-        t, x = s43.van_der_pol(alpha, (0.1, 0.1), 200.0, 0.01)
-        right[alpha] = s43.limit_cycle(t, x)
-    assert s43.check_4_3_2(right)
-    capsys.readouterr()
-    assert not s43.check_4_3_2({0.1: (1.5, right[0.1][1]), 0.8: right[0.8]})
-    assert "has not settled yet" in capsys.readouterr().out
-    assert not s43.check_4_3_2({0.1: right[0.1], 0.8: (right[0.8][0], 2 * math.pi)})
-    assert "2 pi is the small-alpha period" in capsys.readouterr().out
-    assert not s43.check_4_3_2({0.1: right[0.1], 0.8: (right[0.8][0], 2 * math.pi / right[0.8][1])})
-    assert "angular frequency" in capsys.readouterr().out
-    assert not s43.check_4_3_2({0.1: 2.0, 0.8: right[0.8]})
-    assert "give a pair" in capsys.readouterr().out
-    assert not s43.check_4_3_2([2.0, 2.0])
-    assert "give a dict" in capsys.readouterr().out
-    assert s43.check_4_3_2(None) is False
+def test_check_4_3_2_accepts_simulated_runs(vdp_answer, capsys):
+    runs, cycle = vdp_answer
+    assert s43.check_4_3_2(runs, cycle)
+    assert "all 12 checks passed" in capsys.readouterr().out
+    assert cycle[0.1][0] == pytest.approx(2.0, abs=1e-3)
+    assert cycle[0.1][1] == pytest.approx(2 * math.pi * (1 + 0.1**2 / 16), abs=1e-2)  # small-alpha expansion
     assert ctlib.exercises.check_4_3_2 is s43.check_4_3_2
+
+
+def test_check_4_3_2_wants_evidence_not_numbers(vdp_answer, capsys):
+    runs, cycle = vdp_answer
+    # The famous numbers without a simulation: a sine of amplitude 2 and period 2 pi.
+    t = np.linspace(0.0, 200.0, 20001)
+    fake = np.column_stack([0.1 * np.cos(t) + 0.1 * np.sin(t), -0.1 * np.sin(t) + 0.1 * np.cos(t)])
+    fake[len(t) // 4:] *= 20
+    fake_runs = {0.1: (t, fake), 0.8: (t, fake)}
+    assert not s43.check_4_3_2(fake_runs, {0.1: (2.0, 2 * math.pi), 0.8: (2.0, 2 * math.pi)})
+    assert "differs from an independent integration" in capsys.readouterr().out
+    assert s43.check_4_3_2(None, {0.1: (2.0, 2 * math.pi), 0.8: (2.0, 2 * math.pi)}) is False
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1 and "not done yet" in out
+    assert s43.check_4_3_2(runs, None) is False
+    assert "not done yet" in capsys.readouterr().out
+
+
+def test_check_4_3_2_hints_without_the_answer(vdp_answer, capsys):
+    runs, cycle = vdp_answer
+    expected = [f"{v:.3f}" for a in (0.1, 0.8) for v in cycle[a]]
+    swapped = {0.1: runs[0.8], 0.8: runs[0.1]}
+    assert not s43.check_4_3_2(swapped, cycle)
+    assert "it looks like the run for alpha = 0.8" in capsys.readouterr().out
+    t, x = vdp_rk4(-0.1)                                     # damping with the wrong sign
+    assert not s43.check_4_3_2({0.1: (t, x), 0.8: runs[0.8]}, cycle)
+    assert "dies out" in capsys.readouterr().out
+    short = vdp_rk4(0.1, t_final=40.0)
+    assert not s43.check_4_3_2({0.1: short, 0.8: runs[0.8]}, cycle)
+    assert "still growing -- run longer" in capsys.readouterr().out
+    coarse = vdp_rk4(0.8, dt=0.4)
+    assert not s43.check_4_3_2({0.1: runs[0.1], 0.8: coarse}, cycle)
+    assert "differs from an independent integration" in capsys.readouterr().out
+    omega = {0.1: cycle[0.1], 0.8: (cycle[0.8][0], 2 * math.pi / cycle[0.8][1])}
+    assert not s43.check_4_3_2(runs, omega)
+    out = capsys.readouterr().out
+    assert "angular frequency" in out
+    assert not s43.check_4_3_2(runs, {0.1: cycle[0.1], 0.8: (cycle[0.8][0], 2 * math.pi)})
+    out += capsys.readouterr().out
+    assert "2 pi is the period for small alpha only" in out
+    assert not s43.check_4_3_2(runs, {0.1: (1.5, cycle[0.1][1]), 0.8: cycle[0.8]})
+    out += capsys.readouterr().out
+    assert "is not the largest x1 on the settled cycle" in out
+    failing = [line for line in out.splitlines() if line.strip().startswith("✗")]
+    assert failing and not any(e in line for e in expected for line in failing)   # no expected value in a hint
+    assert not s43.check_4_3_2(runs, {0.1: 2.0, 0.8: cycle[0.8]})
+    assert "give the cycle as a pair" in capsys.readouterr().out
+    assert not s43.check_4_3_2([runs[0.1], runs[0.8]], cycle)
+    assert "must be a dict" in capsys.readouterr().out
+    t, x = runs[0.1]
+    assert not s43.check_4_3_2({0.1: (t, x + 0.5), 0.8: runs[0.8]}, cycle)
+    assert "must start at x(0) = (0.1, 0.1)" in capsys.readouterr().out
