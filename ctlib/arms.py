@@ -284,6 +284,17 @@ def _friction_symbols(links, n):
                  for lk, v, d in zip(links, fv, fd))
 
 
+def _per_joint(value, n, name):
+    """A friction coefficient for each of n joints, from a scalar or n values."""
+    try:
+        arr = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        arr = np.empty(0)
+    if arr.size not in (1, n):
+        raise ValueError(f"{name} must be one number or {n} numbers (one per joint), got {value!r}")
+    return np.broadcast_to(arr, (n,))
+
+
 def _values(n, given):
     vals = {f"fv{i}": 0.0 for i in range(1, n + 1)}
     vals.update({f"fd{i}": 0.0 for i in range(1, n + 1)})
@@ -305,7 +316,7 @@ def two_link_planar(m1=1.0, m2=1.0, a1=1.0, a2=1.0, g=9.8, fv=0.0, fd=0.0):
     chain = symbolic.planar_chain([a1s, a2s], [m1s, m2s], name="two-link planar elbow arm")
     chain = symbolic.Chain(_friction_symbols(chain.links, 2), chain.gravity, chain.task,
                            chain.name)
-    fv, fd = np.broadcast_to(fv, 2), np.broadcast_to(fd, 2)
+    fv, fd = _per_joint(fv, 2, "fv"), _per_joint(fd, 2, "fd")
     return Arm(chain, _values(2, dict(m1=m1, m2=m2, a1=a1, a2=a2, g=g, fv1=fv[0], fv2=fv[1],
                                       fd1=fd[0], fd2=fd[1])))
 
@@ -326,7 +337,7 @@ def two_link_polar(m1=1.0, m2=1.0, g=9.8, fv=0.0, fd=0.0):
              symbolic.Link("prismatic", mass=m1s + m2s))
     chain = symbolic.Chain(_friction_symbols(links, 2), gravity=(0, -g_s, 0), task="xy",
                            name="two-link polar arm")
-    fv, fd = np.broadcast_to(fv, 2), np.broadcast_to(fd, 2)
+    fv, fd = _per_joint(fv, 2, "fv"), _per_joint(fd, 2, "fd")
     return Arm(chain, _values(2, dict(m1=m1, m2=m2, g=g, fv1=fv[0], fv2=fv[1],
                                       fd1=fd[0], fd2=fd[1])))
 

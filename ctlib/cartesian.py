@@ -47,7 +47,6 @@ argument of Theorem 4.4-1 goes through.  Both are available.
 """
 from __future__ import annotations
 
-import functools
 import math
 import warnings
 
@@ -204,92 +203,8 @@ def task_error(arm, q, y_d, orientation="sin"):
 # --------------------------------------------------------------------------
 # The laws (4.7.10), (4.7.11), (4.7.13), written once for each arm structure
 # --------------------------------------------------------------------------
-#: How a law treats the third output of an (x, y, phi) task: 0 not at all,
-#: 1 e_o = sin(phi_d - phi) (4.7.19), 2 the angle wrapped to (-pi, pi].
+#: How a law treats the third output of an (x, y, phi) task (see ctlib.laws.task_error).
 _ORIENTATION = {"none": 0.0, "sin": 1.0, "angle": 2.0}
-
-
-@functools.lru_cache(maxsize=None)
-def _cartesian_ct_law(structure):
-    fk, J, Jdot_qd = structure.jit_fk, structure.jit_J, structure.jit_Jdot_qd
-    inverse_dynamics = structure.jit_inverse_dynamics
-
-    def cartesian_computed_torque(t, q, qd, y_d, yd_d, ydd_d, p, eps, deps):
-        """(4.7.10): tau = M J^-1 (y_d'' - J' q' + Kv e' + Kp e + Ki eps) + N, e = y_d - h(q).
-
-        p = [kp, kv, ki, damping, orientation, theta]; with damping > 0 the
-        damped least-squares inverse J^T (J J^T + damping^2 I)^-1 replaces J^-1.
-        """
-        m = y_d.shape[0]
-        kp, kv, ki = p[:m], p[m:2 * m], p[2 * m:3 * m]
-        damping, orientation, theta = p[3 * m], p[3 * m + 1], p[3 * m + 2:]
-        Jq = J(q, theta)
-        e = y_d - fk(q, theta)                    # Cartesian error (4.7.2)
-        if orientation == 1.0:                    # (4.7.19) about z: e_o = sin(phi_d - phi)
-            e[2] = np.sin(e[2])
-        elif orientation == 2.0:
-            e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
-        ed = yd_d - Jq @ qd                       # (4.7.16)
-        deps[:] = e
-        a = ydd_d - Jdot_qd(q, qd, theta) + kv * ed + kp * e + ki * eps
-        if damping == 0.0:
-            x = np.linalg.solve(Jq, a)            # J^-1 a
-        else:
-            x = Jq.T @ np.linalg.solve(Jq @ Jq.T + damping**2 * np.eye(m), a)
-        return inverse_dynamics(q, qd, x, theta)  # M x + N
-    return cartesian_computed_torque
-
-
-@functools.lru_cache(maxsize=None)
-def _approximate_law(structure):
-    fk, J, Jdot_qd = structure.jit_fk, structure.jit_J, structure.jit_Jdot_qd
-    inverse_dynamics = structure.jit_inverse_dynamics
-
-    def approximate_cartesian_computed_torque(t, q, qd, y_d, yd_d, ydd_d, p, eps, deps):
-        """(4.7.11) with C_hat = M_hat(q) J(q_frozen)^-1: J is inverted once, off line.
-
-        p = [kp, kv, J(q_frozen)^-1 (n*m, row by row), orientation, theta].
-        """
-        m, n = y_d.shape[0], q.shape[0]
-        kp, kv = p[:m], p[m:2 * m]
-        J_inv = p[2 * m:2 * m + n * m].reshape((n, m))
-        orientation, theta = p[2 * m + n * m], p[2 * m + n * m + 1:]
-        e = y_d - fk(q, theta)
-        if orientation == 1.0:
-            e[2] = np.sin(e[2])
-        elif orientation == 2.0:
-            e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
-        ed = yd_d - J(q, theta) @ qd
-        deps[:] = e
-        a = ydd_d - Jdot_qd(q, qd, theta) + kv * ed + kp * e
-        return inverse_dynamics(q, qd, J_inv @ a, theta)
-    return approximate_cartesian_computed_torque
-
-
-@functools.lru_cache(maxsize=None)
-def _pd_gravity_law(structure):
-    fk, J, G = structure.jit_fk, structure.jit_J, structure.jit_G
-
-    def cartesian_pd_gravity(t, q, qd, y_d, yd_d, ydd_d, p, eps, deps):
-        """(4.7.13): tau = J^T (Kv e' + Kp e) + G(q), or Kv e' + Kp e + G with C_hat = I.
-
-        p = [kp, kv, transpose (1) or identity (0), orientation, theta].
-        """
-        m = y_d.shape[0]
-        kp, kv = p[:m], p[m:2 * m]
-        transpose, orientation, theta = p[2 * m], p[2 * m + 1], p[2 * m + 2:]
-        Jq = J(q, theta)
-        e = y_d - fk(q, theta)
-        if orientation == 1.0:
-            e[2] = np.sin(e[2])
-        elif orientation == 2.0:
-            e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
-        deps[:] = e
-        force = kv * (yd_d - Jq @ qd) + kp * e    # a Cartesian force
-        if transpose == 1.0:
-            return Jq.T @ force + G(q, theta)
-        return force + G(q, theta)
-    return cartesian_pd_gravity
 
 
 # --------------------------------------------------------------------------
@@ -356,7 +271,9 @@ def cartesian_law_controller(model, law, kp, kv, ki=0.0, damping=0.0, orientatio
         The task-space path this controller is meant for (used by
         :func:`simulate_cartesian`).
     """
+    from . import laws
     from .controllers import Controller, gains_array
+    from .jit import library_law
 
     if law not in LAWS:
         raise ValueError(f"law must be one of {tuple(LAWS)}, not {law!r}")
@@ -377,7 +294,7 @@ def cartesian_law_controller(model, law, kp, kv, ki=0.0, damping=0.0, orientatio
     ori = _ORIENTATION[orientation] if task == "xyphi" else 0.0
     theta = np.asarray(model.p, float)
     if law == "ct":
-        fn, p = _cartesian_ct_law(model.structure), [kp, kv, ki, [damping, ori], theta]
+        fn, p = laws.cartesian_computed_torque, [kp, kv, ki, [damping, ori], theta]
         extra = ", J^-1" if damping == 0 else f", damped (lambda = {damping:g})"
     elif law == "approximate":
         if q_frozen is None:
@@ -386,10 +303,11 @@ def cartesian_law_controller(model, law, kp, kv, ki=0.0, damping=0.0, orientatio
         J0 = model.jacobian(np.asarray(q_frozen, float))
         if np.linalg.cond(J0) > 1e12:
             raise ValueError("J(q_frozen) must be invertible (q_frozen is singular)")
-        fn, p = _approximate_law(model.structure), [kp, kv, np.linalg.inv(J0).ravel(), [ori], theta]
+        fn, p = laws.approximate_cartesian_computed_torque, [kp, kv, np.linalg.inv(J0).ravel(),
+                                                             [ori], theta]
         extra = ""
     else:
-        fn, p = _pd_gravity_law(model.structure), [kp, kv, [form == "transpose", ori], theta]
+        fn, p = laws.cartesian_pd_gravity, [kp, kv, [form == "transpose", ori], theta]
         extra = ", J^T" if form == "transpose" else ", C_hat = I as printed"
     finish = _finisher(model, cond_warn, warn, orientation)
     return Controller(fn, np.concatenate([np.asarray(x, float).ravel() for x in p]),
@@ -397,7 +315,8 @@ def cartesian_law_controller(model, law, kp, kv, ki=0.0, damping=0.0, orientatio
                       name=f"{LAWS[law][1]} {LAWS[law][0]}{extra}",
                       options={"finish": finish, "path": path, "cond_warn": cond_warn,
                                "on_linalg_error": " (singular Jacobian: J^-1 does not exist; "
-                                                  "use damping > 0)"})
+                                                  "use damping > 0)"},
+                      implementation=library_law(fn, model.structure))
 
 
 def cartesian_computed_torque(model, path, kp, kv, inverse="exact", damping=0.05,

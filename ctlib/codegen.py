@@ -41,7 +41,8 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 __all__ = ["cache_dir", "load_module", "generate_source", "write_generated", "CacheWarning",
-           "CODEGEN_VERSION", "load_jit_module", "compiled_loop", "law_signature"]
+           "CODEGEN_VERSION", "load_jit_module", "load_generated", "compiled_loop",
+           "law_signature", "LAW_SIGNATURE_TEXT"]
 
 #: Bump when the generated code changes shape (invalidates the cache).
 CODEGEN_VERSION = "3"
@@ -420,12 +421,23 @@ def load_jit_module(module, p):
     return new arrays and can be called from compiled laws; each takes an
     optional last argument ``p`` (another parameter vector) as well.
     """
-    source = _sealed(jit_source(module, p))
+    return load_generated("jit", jit_source(module, p), Path(module.__file__).parent)
+
+
+def load_generated(prefix, source, folder=None):
+    """Import generated ``source`` from ``<folder>/<prefix>_<hash>.py``, writing it if needed.
+
+    The file is named by a hash of its text, so a changed text is a new
+    file.  A damaged file (checksum line wrong, does not import) is deleted
+    with its numba cache files and written again, with one :class:`CacheWarning`.
+    ``source`` must define ``PARAMS``.
+    """
+    source = _sealed(source)
     key = hashlib.sha256(source.encode()).hexdigest()[:20]
-    name = f"ctlib_generated_jit_{key}"
+    name = f"ctlib_generated_{prefix}_{key}"
     if name in sys.modules:
         return sys.modules[name]
-    path = Path(module.__file__).with_name(f"jit_{key}.py")
+    path = Path(folder or cache_dir()) / f"{prefix}_{key}.py"
     if not path.exists():
         write_generated(path, source)
     try:
@@ -437,6 +449,11 @@ def load_jit_module(module, p):
                       CacheWarning, stacklevel=2)
     write_generated(path, source)
     return _import(name, path)
+
+
+#: The signature of a law as the loop calls it, in numba's notation.
+LAW_SIGNATURE_TEXT = ("float64[::1](float64, float64[::1], float64[::1], float64[::1], "
+                      "float64[::1], float64[::1], float64[::1], float64[::1], float64[::1])")
 
 
 def law_signature():

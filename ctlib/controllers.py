@@ -1,7 +1,8 @@
 # ctlib/controllers.py - the computed-torque family of Table 4.4.1, and gain design
 """Controllers of Table 4.4.1 and Section 4.5, each written once as a plain law.
 
-A controller is a *law*, a plain Python function that reads like the book,
+A controller (:class:`Controller`) is a *law*, a plain Python function that
+reads like the book (the chapter's are in :mod:`ctlib.laws`),
 
 .. code-block:: python
 
@@ -9,11 +10,11 @@ A controller is a *law*, a plain Python function that reads like the book,
         ...
         return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q), theta)
 
-together with its parameter vector ``p`` (gains, model parameters), and,
-for laws with memory, a state ``z`` (:class:`Controller`).
-:func:`ctlib.simulate` compiles the law with numba on first use
+together with its parameter vector ``p`` (gains, model parameters) and, for
+laws with memory, a state ``z``.  The factories below build ``p`` for the
+book's laws.  :func:`ctlib.simulate` compiles a law with numba on first use
 (:mod:`ctlib.jit`), so a law a student writes runs as fast as these.
-``inspect.getsource(controller.law)`` shows the real code.
+``controller.source()`` shows the code that runs.
 
 With tracking error ``e = q_d - q`` (4.4.3) and ``v = Kv e' + Kp e + Ki eps``
 (``eps' = e``, 4.4.34):
@@ -35,11 +36,14 @@ new compilation either.
 """
 from __future__ import annotations
 
-import functools
+import dataclasses
 import inspect
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from . import laws
+from .jit import library_law
 
 __all__ = ["Controller", "VelocityFilter", "computed_torque", "approximate_computed_torque",
            "cartesian_computed_torque",
@@ -113,6 +117,10 @@ class Controller:
         Index of ``p`` that :func:`ctlib.simulate` sets to ``Ts``.
     options : dict
         Extra facts about the law (e.g. ``cond_warn`` for Cartesian laws).
+    implementation : ctlib.jit.CompiledLaw or None
+        The law already compiled (the laws of :mod:`ctlib.laws` are compiled
+        by :func:`ctlib.jit.library_law`); None: :func:`ctlib.simulate`
+        compiles ``law`` on first use.
     """
 
     law: object
@@ -125,6 +133,7 @@ class Controller:
     name: str = ""
     sample_period_slot: int | None = None
     options: dict = field(default_factory=dict)
+    implementation: object = field(default=None, repr=False)
 
     def __post_init__(self):
         if not callable(self.law):
@@ -159,6 +168,15 @@ class Controller:
             p[self.sample_period_slot] = Ts
         return p
 
+    def prepared(self, n_joints, n_ref, jit=True):
+        """The law ready for the loop (:class:`ctlib.jit.CompiledLaw`), compiled if ``jit``."""
+        from .jit import CompiledLaw, prepare
+
+        if self.implementation is not None:
+            impl = self.implementation
+            return impl if jit else CompiledLaw(impl.func, None, impl.python, "jit=False")
+        return prepare(self.law, n_joints, n_ref, self.params.size, self.n_state, jit=jit)
+
     def source(self):
         """The law's source code, as a student reads it."""
         return inspect.getsource(self.law)
@@ -175,11 +193,8 @@ class Controller:
             The law's state (default: its initial value).  For a digital
             law it is updated in place, as at a sample.
         """
-        from .jit import prepare
-
         args = [np.ascontiguousarray(np.asarray(a, dtype=float)) for a in (q, qd, *ref)]
-        law = prepare(self.law, args[0].size, args[2].size, self.params.size, self.n_state,
-                      jit=False)
+        law = self.prepared(args[0].size, args[2].size, jit=False)
         z = self.state.copy() if z is None else np.asarray(z, dtype=float)
         return law.python(float(t), *args, self.param_vector(Ts), z, np.zeros(z.size))
 
@@ -198,106 +213,6 @@ def _check_model(model, who):
 def _pk(model_or_n, kp, kv, ki):
     n = model_or_n if isinstance(model_or_n, int) else model_or_n.n
     return [gains_array(kp, n, "kp"), gains_array(kv, n, "kv"), gains_array(ki, n, "ki")]
-
-
-# --------------------------------------------------------------------------
-# The laws, written once.  Each factory builds its law for one arm structure
-# (the law calls that structure's compiled dynamics); the model's parameter
-# values come in p, so every arm of that structure shares one compiled law.
-# --------------------------------------------------------------------------
-@functools.lru_cache(maxsize=None)
-def _pd_computed_torque_law(structure):
-    inverse_dynamics = structure.jit_inverse_dynamics
-
-    def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
-        """PD computed torque (4.4.14): tau = M(q)(qdd_d + Kv e' + Kp e) + N(q, qd)."""
-        n = q.shape[0]
-        kp, kv, theta = p[:n], p[n:2 * n], p[3 * n:]
-        return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q), theta)
-    return pd_computed_torque
-
-
-@functools.lru_cache(maxsize=None)
-def _pid_computed_torque_law(structure):
-    inverse_dynamics = structure.jit_inverse_dynamics
-
-    def pid_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
-        """PID computed torque (4.4.36): tau = M(qdd_d + Kv e' + Kp e + Ki eps) + N, eps' = e."""
-        n = q.shape[0]
-        kp, kv, ki, theta = p[:n], p[n:2 * n], p[2 * n:3 * n], p[3 * n:]
-        deps[:] = q_d - q
-        return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q) + ki * eps, theta)
-    return pid_computed_torque
-
-
-@functools.lru_cache(maxsize=None)
-def _pd_gravity_law(structure):
-    gravity = structure.jit_G
-
-    def pd_plus_gravity(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
-        """PD(+I) plus gravity (4.4.49): tau = Kv e' + Kp e + Ki eps + G(q), eps' = e."""
-        n = q.shape[0]
-        kp, kv, ki, theta = p[:n], p[n:2 * n], p[2 * n:3 * n], p[3 * n:]
-        deps[:] = q_d - q
-        return kv * (qd_d - qd) + kp * (q_d - q) + ki * eps + gravity(q, theta)
-    return pd_plus_gravity
-
-
-def independent_joint_pid(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
-    """Independent joint PD/PID (Table 4.4.1): tau = Kv e' + Kp e + Ki eps, eps' = e."""
-    n = q.shape[0]
-    kp, kv, ki = p[:n], p[n:2 * n], p[2 * n:3 * n]
-    deps[:] = q_d - q
-    return kv * (qd_d - qd) + kp * (q_d - q) + ki * eps
-
-
-def no_torque(t, q, qd, q_d, qd_d, qdd_d, p):
-    """tau = 0: the arm moves freely."""
-    return np.zeros(q.shape[0])
-
-
-@functools.lru_cache(maxsize=None)
-def _digital_computed_torque_law(structure):
-    M, N = structure.jit_M, structure.jit_N
-
-    def digital_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):
-        """Digital PD(+I) computed torque (4.5.3), run once per sample (Fig. 4.5.4).
-
-        p = [kp, kv, ki, Ts, nu, g, velocity, quantum, initialise, inner_every, theta];
-        z = [eps, v, ev, q_prev, e_prev, k, M_hat (n*n), N_hat (n)].
-        """
-        n = q.shape[0]
-        kp, kv, ki = p[:n], p[n:2 * n], p[2 * n:3 * n]
-        Ts, nu, g, velocity, quantum, initialise, every = p[3 * n:3 * n + 7]
-        theta = p[3 * n + 7:]
-        eps, v, ev, q_prev, e_prev = z[:n], z[n:2 * n], z[2 * n:3 * n], z[3 * n:4 * n], z[4 * n:5 * n]
-        k = z[5 * n]                              # samples so far
-        if quantum > 0.0:                         # encoder: the nearest count
-            q = quantum * np.floor(q / quantum + 0.5)
-        e, ed = q_d - q, qd_d - qd                # ed from measured velocities ...
-        if velocity > 0.0:                        # ... or from filtered differences (4.5.7)
-            v[:] = nu * v + g * (q - q_prev) / Ts
-            ev[:] = nu * ev + g * (e - e_prev) / Ts
-            if k == 0.0 and initialise > 0.0:
-                v[:] = 0.0
-                ev[:] = 0.0
-            q_prev[:] = q
-            e_prev[:] = e
-            qd = v.copy()
-            ed = ev.copy() if velocity == 1.0 else qd_d - v
-        first = 5 * n + 1
-        if k % every == 0.0:                      # inner loop: M, N every `every` samples
-            z[first:first + n * n] = M(q, theta).ravel()
-            z[first + n * n:first + n * n + n] = N(q, qd, theta)
-        z[5 * n] = k + 1.0
-        a = qdd_d + kv * ed + kp * e + ki * eps
-        tau = z[first + n * n:first + n * n + n].copy()          # N_hat
-        for i in range(n):                                       # + M_hat a
-            for j in range(n):
-                tau[i] += z[first + i * n + j] * a[j]
-        eps += Ts * e                             # the discrete integrator
-        return tau
-    return digital_computed_torque
 
 
 # --------------------------------------------------------------------------
@@ -322,10 +237,11 @@ def computed_torque(model, kp, kv, ki=0.0, anti_windup=False):
     _check_model(model, "computed torque")
     gains = _pk(model, kp, kv, ki)
     pid = bool(np.any(gains[2] != 0))
-    law = (_pid_computed_torque_law if pid else _pd_computed_torque_law)(model.structure)
+    law = laws.pid_computed_torque if pid else laws.pd_computed_torque
     return Controller(law, np.concatenate(gains + [_theta(model)]), state=model.n if pid else 0,
                       anti_windup=anti_windup, model=model,
-                      name="PID computed torque" if pid else "PD computed torque")
+                      name="PID computed torque" if pid else "PD computed torque",
+                      implementation=library_law(law, model.structure))
 
 
 def approximate_computed_torque(model_hat, kp, kv, ki=0.0):
@@ -335,16 +251,16 @@ def approximate_computed_torque(model_hat, kp, kv, ki=0.0):
     ``Delta = I - M^-1 M_hat`` and ``d = M^-1 tau_d + Delta qdd_d + delta``.
     """
     ctl = computed_torque(model_hat, kp, kv, ki)
-    return Controller(ctl.law, ctl.params, ctl.state, model=model_hat,
-                      name="approximate computed torque")
+    return dataclasses.replace(ctl, name="approximate computed torque")
 
 
 def pd_gravity(model, kp, kv, ki=0.0):
     """PD-plus-gravity control (4.4.49): ``tau = Kv e' + Kp e (+ Ki eps) + G(q)``."""
     _check_model(model, "PD plus gravity")
-    return Controller(_pd_gravity_law(model.structure),
+    return Controller(laws.pd_plus_gravity,
                       np.concatenate(_pk(model, kp, kv, ki) + [_theta(model)]), state=model.n,
-                      model=model, name="PD plus gravity")
+                      model=model, name="PD plus gravity",
+                      implementation=library_law(laws.pd_plus_gravity, model.structure))
 
 
 def independent_joint(kp, kv, ki=0.0, anti_windup=False):
@@ -355,8 +271,9 @@ def independent_joint(kp, kv, ki=0.0, anti_windup=False):
     when the arm is not known here: ``simulate`` broadcasts a scalar set).
     """
     def build(n):
-        return Controller(independent_joint_pid, np.concatenate(_pk(n, kp, kv, ki)), state=n,
-                          anti_windup=anti_windup, name=name)
+        return Controller(laws.independent_joint_pid, np.concatenate(_pk(n, kp, kv, ki)),
+                          state=n, anti_windup=anti_windup, name=name,
+                          implementation=library_law(laws.independent_joint_pid))
 
     size = max(np.size(kp), np.size(kv), np.size(ki))
     name = "classical PID" if np.any(np.asarray(ki, dtype=float) != 0) else "classical PD"
@@ -368,7 +285,8 @@ def independent_joint(kp, kv, ki=0.0, anti_windup=False):
 
 def zero_torque():
     """No control at all (tau = 0): free motion of the arm."""
-    return Controller(no_torque, [], name="zero torque")
+    return Controller(laws.no_torque, [], name="zero torque",
+                      implementation=library_law(laws.no_torque))
 
 
 def cartesian_computed_torque(model, kp, kv, ki=0.0, damping=0.0):
@@ -410,9 +328,10 @@ def digital_computed_torque(model, kp, kv, velocity_filter=None, ki=0.0, inner_e
                 vf.quantum if vf else 0.0, 1.0 if (vf is None or vf.initialise) else 0.0,
                 float(int(inner_every))]
     p = np.concatenate(_pk(model, kp, kv, ki) + [settings, _theta(model)])
-    return Controller(_digital_computed_torque_law(model.structure), p,
-                      state=5 * n + 1 + n * n + n, digital=True, anti_windup=anti_windup,
-                      model=model, name="digital computed torque", sample_period_slot=3 * n)
+    return Controller(laws.digital_computed_torque, p, state=5 * n + 1 + n * n + n, digital=True,
+                      anti_windup=anti_windup, model=model, name="digital computed torque",
+                      sample_period_slot=3 * n,
+                      implementation=library_law(laws.digital_computed_torque, model.structure))
 
 
 # --------------------------------------------------------------------------

@@ -24,14 +24,19 @@ simulation loop, interpreted; about a hundred times slower), after one
 """
 from __future__ import annotations
 
+import functools
 import inspect
 import re
+import textwrap
+import types as pytypes
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-__all__ = ["LawError", "LawCompileWarning", "CompiledLaw", "prepare", "law_name", "arity"]
+__all__ = ["LawError", "LawCompileWarning", "CompiledLaw", "prepare", "library_law", "law_name",
+           "arity"]
 
 
 class LawError(ValueError):
@@ -123,31 +128,34 @@ def _unchanged(old, new):
 
 
 # ---------------------------------------------------------------- messages
-def _numba_reason(exc):
-    """One line from a numba typing error: what it refused, and where."""
-    text = str(exc)
+def _numba_reason(exc, func=None):
+    """One line from a numba typing error: what it refused, the line, and a hint."""
+    import linecache
+
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
     what = ""
     for line in text.splitlines():
         line = line.strip()
-        if (not line or line.startswith(("Failed in", "During:", "- Resolution", "File", "^", ">"))
+        if (not line or line.startswith(("Failed in", "During:", "- Resolution", "File", "^", ">",
+                                          "<source"))
                 or "This error may have been caused" in line):
             continue
-        what = re.sub(r"\x1b\[[0-9;]*m", "", line)
+        what = line
         break
     where = ""
-    found = re.findall(r'File "([^"]+)", line (\d+)', text)
-    if found:
-        lines = [ln for ln in text.splitlines() if ln.lstrip().startswith(">") or ln.startswith("    ")]
-        code = ""
-        for ln in text.splitlines():
-            s = ln.strip()
-            if s.startswith("<source") or not s:
-                continue
-            if re.match(r"^\d*\s*>", ln.strip()):
-                code = re.sub(r"^\d*\s*>\s*", "", s)
-        where = f" (line {found[-1][1]}{': ' + code if code else ''})"
-        del lines
-    return (what[:200] or type(exc).__name__) + where
+    code = getattr(func, "__code__", None)
+    found = [(f, int(n)) for f, n in re.findall(r'File "([^"]+)", line (\d+)', text)]
+    mine = [n for f, n in found if code is not None and f.endswith(Path(code.co_filename).name)]
+    if mine:
+        source = linecache.getline(code.co_filename, mine[-1]).strip()
+        where = f" at line {mine[-1]}" + (f" `{source}`" if source else "")
+    elif found:
+        where = f" at line {found[-1][1]}"
+    hint = ""
+    if "Untyped global name" in what:
+        hint = (" -- a law can use numbers, arrays and compiled functions from outside it; "
+                "bind what it needs before the def, e.g. M = arm.jit.M")
+    return (what[:200] or type(exc).__name__) + where + hint
 
 
 def _return_problem(name, rtype):
@@ -173,40 +181,70 @@ def _return_problem(name, rtype):
 
 
 # ------------------------------------------------------------------ adapters
-def _adapter(disp, n_args, rtype):
-    """A function with the loop's signature that calls ``disp`` and returns a float64 vector."""
-    from numba import njit, types
+def as_torque(r):
+    """The torque a law returned, as a float64 vector (numba: see the overload below)."""
+    r = np.asarray(r, dtype=float)
+    return r.reshape(1) if r.ndim == 0 else r
+
+
+_OVERLOADED = []
+
+
+def _register_as_torque():
+    """Teach numba ``as_torque`` for the return types a law may have (once)."""
+    if _OVERLOADED:
+        return
+    from numba import types
+    from numba.extending import overload
+
+    @overload(as_torque)
+    def as_torque_numba(r):
+        if isinstance(r, types.Array) and r.ndim == 1:
+            if r.dtype == types.float64 and r.layout == "C":
+                return lambda r: r
+
+            def copy(r):
+                out = np.empty(r.shape[0])
+                for i in range(r.shape[0]):
+                    out[i] = r[i]
+                return out
+            return copy
+        if isinstance(r, (types.Number, types.Boolean)):
+            def one(r):
+                out = np.empty(1)
+                out[0] = r
+                return out
+            return one
+        if isinstance(r, types.UniTuple) and isinstance(r.dtype, types.Number):
+            def from_tuple(r):
+                out = np.empty(len(r))
+                for i in range(len(r)):
+                    out[i] = r[i]
+                return out
+            return from_tuple
+        return None                      # anything else: a typing error, diagnosed below
+    _OVERLOADED.append(as_torque_numba)
+
+
+def _adapter(func, n_args):
+    """``func`` inlined into a function with the loop's signature returning a float64 vector.
+
+    One compilation: the law is inlined (numba IR), so it is typed once,
+    inside the adapter.
+    """
+    from numba import njit
 
     from .codegen import law_signature
 
-    sig = law_signature()
-    exact = (isinstance(rtype, types.Array) and rtype.ndim == 1 and rtype.layout == "C"
-             and rtype.dtype == types.float64)
-    if exact and n_args == 9:
-        disp.compile(sig.args)
-        return disp
-    if isinstance(rtype, (types.Number, types.Boolean)):
-        def convert(r):
-            out = np.empty(1)
-            out[0] = r
-            return out
-    elif exact:
-        def convert(r):
-            return r
-    else:                                    # other layouts, dtypes, tuples of numbers
-        def convert(r):
-            out = np.empty(len(r))
-            for i in range(len(r)):
-                out[i] = r[i]
-            return out
-    convert = njit(convert)
+    _register_as_torque()
+    law = njit(inline="always")(func)
     if n_args == 9:
         def adapter(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):
-            return convert(disp(t, q, qd, q_d, qd_d, qdd_d, p, z, dz))
+            return as_torque(law(t, q, qd, q_d, qd_d, qdd_d, p, z, dz))
     else:
         def adapter(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):
-            return convert(disp(t, q, qd, q_d, qd_d, qdd_d, p))
-    return njit(sig)(adapter)
+            return as_torque(law(t, q, qd, q_d, qd_d, qdd_d, p))
+    return njit(law_signature())(adapter)
 
 
 def _python(func, n_args):
@@ -291,25 +329,110 @@ def _compile(func, k, python):
     from numba.core import errors
 
     name = law_name(func)
-    vec = types.float64[::1]
-    argtypes = (types.float64,) + (vec,) * (k - 1)
     if isinstance(func, type(njit(lambda: 0))):     # already a numba dispatcher
-        disp = func
-        python = _python(func.py_func, k)
-    else:
+        func = func.py_func
+        python = _python(func, k)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", errors.NumbaWarning)
+        try:
+            return CompiledLaw(func, _adapter(func, k), python)
+        except errors.NumbaError:
+            pass
+        # Diagnose: is the law itself not compilable, or what it returns unusable?
+        vec = types.float64[::1]
+        argtypes = (types.float64,) + (vec,) * (k - 1)
         disp = njit(func)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", errors.NumbaWarning)
+        try:
             disp.compile(argtypes)
-    except errors.NumbaError as exc:
-        reason = _numba_reason(exc)
-        warnings.warn(LawCompileWarning(
-            f"numba cannot compile the law {name!r}: {reason}; it runs as plain Python "
-            "instead (about 100 times slower)"), stacklevel=4)
-        return CompiledLaw(func, None, python, reason)
+        except errors.NumbaError as exc:
+            reason = _numba_reason(exc, func)
+            warnings.warn(LawCompileWarning(
+                f"numba cannot compile the law {name!r}: {reason}; it runs as plain Python "
+                "instead (about 100 times slower)"), stacklevel=4)
+            return CompiledLaw(func, None, python, reason)
     rtype = disp.overloads[argtypes].signature.return_type
-    problem = _return_problem(name, rtype)
-    if problem:
-        raise LawError(problem)
-    return CompiledLaw(func, _adapter(disp, k, rtype), python)
+    raise LawError(_return_problem(name, rtype) or
+                   f"the law {name!r} returns {rtype}, which ctlib cannot use as a torque")
+
+
+_WARMED = []
+
+
+def warm_up(background=True):
+    """Compile a small law once, so that numba's first compilation costs nothing later.
+
+    numba's first compilation in a process costs about a second more than
+    later ones (it sets itself up).  :func:`ctlib.simulate` starts this in a
+    background thread after its first run, so the set-up happens while the
+    student reads, before the first law of their own.  (Not at import: it
+    would hold numba's lock while the course's cached code loads.)
+    """
+    if _WARMED:
+        return _WARMED[0]
+
+    def work():
+        try:
+            def law(t, q, qd, q_d, qd_d, qdd_d, p):
+                A = np.eye(q.shape[0])
+                return A @ (qdd_d + p[1] * (qd_d - qd) + p[0] * (q_d - q)) + np.sin(q)
+            _adapter(law, 7)
+        except Exception:                 # only an optimisation: never a failure
+            pass
+
+    if not background:
+        work()
+        _WARMED.append(None)
+        return None
+    import threading
+
+    thread = threading.Thread(target=work, name="ctlib-numba-warm-up", daemon=True)
+    thread.start()
+    _WARMED.append(thread)
+    return thread
+
+
+# ------------------------------------------------------------ ctlib's own laws
+#: names a law of ctlib.laws may use -> the arm structure's compiled functions
+PRIMITIVES = {"M": "jit_M", "C": "jit_C", "G": "jit_G", "F": "jit_F", "N": "jit_N",
+              "fk": "jit_fk", "J": "jit_J", "Jdot_qd": "jit_Jdot_qd",
+              "inverse_dynamics": "jit_inverse_dynamics"}
+
+
+@functools.lru_cache(maxsize=None)
+def library_law(template, structure=None):
+    """A law of :mod:`ctlib.laws` compiled for one arm structure, machine code kept on disk.
+
+    The law's own text (and that of the helpers of :mod:`ctlib.laws` it
+    calls) is written into a generated module where ``M``, ``N``,
+    ``inverse_dynamics``, ... are the structure's compiled dynamics; numba
+    compiles it there with ``cache=True``, so a restarted kernel loads it
+    instead of compiling it again.
+
+    Returns
+    -------
+    CompiledLaw
+        ``compiled`` has the loop's signature; ``python`` is the same
+        function run as plain Python (for ``simulate(..., jit=False)``).
+    """
+    from . import codegen, laws
+
+    k = arity(template)
+    name = template.__name__
+    helpers = [h for h in sorted(_names(template.__code__))
+               if h != name and isinstance(getattr(laws, h, None), pytypes.FunctionType)]
+    lines = [f"# Generated by ctlib.jit: the law {name} of ctlib/laws.py, compiled for "
+             f"{getattr(structure, '__name__', 'any arm')}",
+             "# Do not edit: delete this file to have it generated again.",
+             "import math", "import numpy as np", "from numba import njit", ""]
+    if structure is not None:
+        lines.append(f"from {structure.__name__} import (" + ", ".join(
+            f"{target} as {alias}" for alias, target in PRIMITIVES.items()) + ")")
+    lines += ["", "PARAMS = []", ""]
+    for h in helpers + [name]:
+        lines += ["", "@njit(cache=True)", textwrap.dedent(inspect.getsource(getattr(laws, h)))]
+    call = "t, q, qd, q_d, qd_d, qdd_d, p" + (", z, dz" if k == 9 else "")
+    lines += ["", f"@njit({codegen.LAW_SIGNATURE_TEXT!r}, cache=True)",
+              "def loop_law(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):",
+              f"    return {name}({call})", ""]
+    module = codegen.load_generated("law", "\n".join(lines))
+    return CompiledLaw(template, module.loop_law, _python(getattr(module, name).py_func, k))

@@ -34,7 +34,7 @@ import numpy as np
 
 from .codegen import compiled_loop
 from .controllers import Controller, gains_array
-from .jit import LawError, prepare
+from .jit import LawError, warm_up
 from .paths import DesiredPath
 
 #: Status codes of the loop (ctlib/simloop.py)
@@ -575,7 +575,9 @@ def _plant_schedule(arm, plant_changes, dt):
 
 _STATUS = {1: "the state became infinite or NaN",
            2: "the state left the bounds |q| <= {qb:g}, |qd| <= {vb:g} (pass bound= to change them)",
-           3: "the mass matrix stopped being positive definite"}
+           3: "the mass matrix stopped being positive definite",
+           6: "the adaptive integrator computed for longer than {seconds:g} s (its steps shrink "
+              "when the loop is unstable or very stiff)"}
 
 #: Default limits of a run: |q| <= 100 rad (16 turns) and |qd| <= 1e4 rad/s.
 DEFAULT_BOUND = (100.0, 1e4)
@@ -709,7 +711,7 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
     plant_p, plant_steps = _plant_schedule(arm, plant_changes, dt)
     bounds = _bound_vector(bound, n)
     p = np.ascontiguousarray(ctl.param_vector(Ts))
-    law = prepare(ctl.law, n, n_ref, p.size, ctl.n_state, jit=jit and method == "rk4")
+    law = ctl.prepared(n, n_ref, jit=jit and method == "rk4")
 
     t = np.arange(n_steps + 1) * dt
     X = np.zeros((n_steps + 1, 2 * n))
@@ -746,7 +748,7 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
                   "that is not finite (NaN or inf) while the state was finite")
     elif code in _STATUS:
         status = (f"diverged at t = {last * dt:.4g} s: "
-                  + _STATUS[code].format(qb=bounds[0], vb=bounds[n]))
+                  + _STATUS[code].format(qb=bounds[0], vb=bounds[n], seconds=MAX_ADAPTIVE_SECONDS))
     keep = slice(0, last + 1)
     sample_times = t[::m][: (last // m) + 1] if m else np.empty(0)
     z = Z[keep]
@@ -761,6 +763,7 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
         finish = ctl.options.get("finish")
         if finish is not None:
             finish(res, arm)
+    warm_up()
     return res
 
 
@@ -934,7 +937,7 @@ def _run_adaptive(arm, ctl, law, p, reference, x0, t, tau_d, plant_p, plant_step
         for i in range(max(k, 1)):
             TAU[i] = torque(t[i], np.concatenate([X[i], Z[i]]), np.zeros(nz))
         if code == -2:
-            code = 2
+            code = 6
         return code, max(k - 1, 0)
     except Exception as exc:
         if isinstance(exc, LawError):

@@ -55,7 +55,7 @@ def test_controller_validation_and_torque_law():
     with pytest.raises(TypeError, match="law must be a function"):
         C.Controller("lqg", [1.0])
     with pytest.raises(ValueError, match="must be finite"):
-        C.Controller(C.no_torque, [np.nan])
+        C.Controller(ctlib.laws.no_torque, [np.nan])
     q, qd = np.array([0.2, -0.4]), np.array([0.5, 1.0])
     ref = (np.array([0.1, 0.0]), np.array([0.0, 0.3]), np.array([1.0, -1.0]))
     e, ed = ref[0] - q, ref[1] - qd

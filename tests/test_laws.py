@@ -24,7 +24,7 @@ def arm():
 def compiled_call(ctl, t, q, qd, ref, z=None, Ts=None):
     """Call the compiled law itself (not its Python form) once."""
     args = [np.ascontiguousarray(a, dtype=float) for a in (q, qd, *ref)]
-    law = prepare(ctl.law, args[0].size, args[2].size, ctl.params.size, ctl.n_state)
+    law = ctl.prepared(args[0].size, args[2].size)
     assert law.compiled is not None
     z = ctl.state.copy() if z is None else np.array(z, dtype=float)
     tau = law.compiled(float(t), *args, ctl.param_vector(Ts), z, np.zeros(z.size))
@@ -84,7 +84,7 @@ def test_table_441_laws_equal_their_equations(arm):
             assert np.allclose(tau, expected, rtol=1e-12, atol=1e-12), ctl.name
             dz = np.zeros(ctl.n_state)
             if ctl.n_state:                     # the integrator's derivative is the error
-                law = prepare(ctl.law, 2, 2, ctl.params.size, ctl.n_state)
+                law = ctl.prepared(2, 2)
                 law.compiled(0.3, q, qd, *ref, ctl.params, z_after, dz)
                 assert np.allclose(dz, e)
 
@@ -177,10 +177,14 @@ def test_student_law_as_written_in_the_issue_equals_the_built_in(arm):
 
 
 def test_built_in_law_source_is_the_real_thing(arm):
-    src = C.computed_torque(arm, 100, 20).source()
+    ctl = C.computed_torque(arm, 100, 20)
+    src = ctl.source()
     assert "def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):" in src
     assert "inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q), theta)" in src
     assert "def independent_joint_pid" in inspect.getsource(C.independent_joint(1, 1).law)
+    # what runs is that text: the generated module holds the same function, compiled
+    gen = ctl.prepared(2, 2).python.__closure__
+    assert inspect.getsourcefile(ctl.law).endswith("laws.py") and gen is not None
 
 
 def test_a_stateful_student_law_pid(arm):
@@ -285,8 +289,12 @@ def test_law_numba_cannot_compile_runs_as_python_with_one_warning(arm):
 
     with pytest.warns(LawCompileWarning, match=r"'plain'.*line \d+.*runs as plain Python") as rec:
         res = ctlib.simulate(arm, plain, BOOK_REF, 0.2)
+    text = str(rec[0].message)
     assert len(rec) == 1 and not res.compiled and res.ok
-    assert "numba" not in str(rec[0].message).split(":")[-1] or "Traceback" not in str(rec[0].message)
+    assert "Traceback" not in text and "`return arm.M(q) @ (100.0 * (q_d - q))`" in text
+    assert "bind what it needs before the def" in text
+    same = ctlib.simulate(arm, C.Controller(plain, []), BOOK_REF, 0.2, jit=False)
+    assert np.abs(same.q - res.q).max() == 0.0
     del uses_a_dict
 
 

@@ -1,5 +1,6 @@
 """The simulator (Section 4.3) and the book's Example 4.4-1 / 4.4-2 / 4.5-1 facts."""
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -214,3 +215,25 @@ def test_cartesian_near_the_boundary_needs_damping():
                             2 * math.pi, x0=x0)
     assert plain.status.startswith("diverged at t =")
     assert damped.ok and np.abs(damped.e).max() < 0.2
+
+
+def test_a_runaway_run_is_reported_not_ok(arm):
+    """kp < 0 pushes the arm away: with the old bound 1e6 this ended at |q| = 338 rad, "ok"."""
+    res = ctlib.simulate(arm, C.computed_torque(arm, -100.0, 20.0), BOOK_REF, 2.0)
+    assert res.status.startswith("diverged at t =") and "|q| <= 100" in res.status
+    assert np.abs(res.q).max() > 100 and res.t[-1] < 2.0
+    wide = ctlib.simulate(arm, C.computed_torque(arm, -100.0, 20.0), BOOK_REF, 2.0, bound=1e6)
+    assert wide.ok                                      # the caller may widen the limits
+
+
+def test_adaptive_run_of_an_unstable_loop_stops_at_the_bounds(arm, monkeypatch):
+    # kp = -1e4 used to take 36-52 s to report divergence (LSODA's steps shrink)
+    res = ctlib.simulate(arm, C.computed_torque(arm, -1e4, 20.0), BOOK_REF, 10.0,
+                         method="adaptive")
+    assert res.status.startswith("diverged at t =") and res.t[-1] < 1.0
+    assert np.all(np.isfinite(res.q))
+    # and a run that computes too long is stopped with a status that says so
+    monkeypatch.setattr(sys.modules["ctlib.simulate"], "MAX_ADAPTIVE_SECONDS", 0.0)
+    slow = ctlib.simulate(arm, C.computed_torque(arm, 100.0, 20.0), BOOK_REF, 1.0,
+                          method="adaptive")
+    assert "computed for longer than 0 s" in slow.status

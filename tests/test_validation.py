@@ -195,3 +195,11 @@ def test_gains_array_names_the_argument(value, message):
     with pytest.raises(ValueError, match=f"^{re.escape(message)}"):
         C.gains_array(value, 2, "kp")
     assert np.array_equal(C.gains_array(np.diag([3.0, 4.0]), 2, "kp"), [3.0, 4.0])
+
+
+def test_friction_of_the_wrong_length_is_refused():
+    with pytest.raises(ValueError, match=r"fv must be one number or 2 numbers \(one per joint\)"):
+        ctlib.arms.two_link_planar(fv=[1, 2, 3])
+    with pytest.raises(ValueError, match="fd must be one number or 2 numbers"):
+        ctlib.arms.two_link_polar(fd="lots")
+    assert ctlib.arms.two_link_planar(fv=[0.5, 0.25]).values["fv2"] == 0.25

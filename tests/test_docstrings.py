@@ -1,0 +1,23 @@
+"""The examples in ctlib's docstrings run and print what they say."""
+import doctest
+import importlib
+import pkgutil
+
+import pytest
+
+import ctlib
+
+MODULES = sorted(m.name for m in pkgutil.iter_modules(ctlib.__path__, "ctlib."))
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name):
+    module = importlib.import_module(name)
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0, f"{result.failed} of {result.attempted} examples in {name} failed"
+
+
+def test_the_examples_are_found():
+    found = {name: doctest.testmod(importlib.import_module(name), run=False).attempted
+             for name in ("ctlib.arms", "ctlib.controllers", "ctlib.cartesian")}
+    assert all(k > 0 for k in found.values()), found
