@@ -41,7 +41,8 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 __all__ = ["cache_dir", "load_module", "generate_source", "write_generated", "CacheWarning",
-           "CODEGEN_VERSION", "load_jit_module", "load_generated", "compiled_loop",
+           "CODEGEN_VERSION", "load_jit_module", "load_generated", "generated_path",
+           "is_compiled", "compiled_loop",
            "law_signature", "LAW_SIGNATURE_TEXT"]
 
 #: Bump when the generated code changes shape (invalidates the cache).
@@ -197,6 +198,7 @@ def generate_source(dyn) -> str:
         "from numba import njit",
         "",
         f"N_JOINTS = {n}",
+        f"ARM_NAME = {dyn.chain.name!r}",
         f"PARAMS = {[s.name for s in dyn.params]!r}",
         f"FK_SHAPE = {tuple(fk_shape)!r}",
         f"FK_OUT = {(fk_shape[0],) if fk_shape[1] == 1 else tuple(fk_shape)!r}",
@@ -424,6 +426,17 @@ def load_jit_module(module, p):
     return load_generated("jit", jit_source(module, p), Path(module.__file__).parent)
 
 
+def generated_path(prefix, source, folder=None):
+    """Where :func:`load_generated` keeps ``source``: a name made from a hash of its text."""
+    key = hashlib.sha256(_sealed(source).encode()).hexdigest()[:20]
+    return Path(folder or cache_dir()) / f"{prefix}_{key}.py"
+
+
+def is_compiled(path):
+    """True when numba has machine code of the generated module at ``path`` on disk."""
+    return any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+
+
 def load_generated(prefix, source, folder=None):
     """Import generated ``source`` from ``<folder>/<prefix>_<hash>.py``, writing it if needed.
 
@@ -432,12 +445,11 @@ def load_generated(prefix, source, folder=None):
     with its numba cache files and written again, with one :class:`CacheWarning`.
     ``source`` must define ``PARAMS``.
     """
+    path = generated_path(prefix, source, folder)
     source = _sealed(source)
-    key = hashlib.sha256(source.encode()).hexdigest()[:20]
-    name = f"ctlib_generated_{prefix}_{key}"
+    name = f"ctlib_generated_{path.stem}"
     if name in sys.modules:
         return sys.modules[name]
-    path = Path(folder or cache_dir()) / f"{prefix}_{key}.py"
     if not path.exists():
         write_generated(path, source)
     try:

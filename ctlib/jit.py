@@ -434,5 +434,11 @@ def library_law(template, structure=None):
     lines += ["", f"@njit({codegen.LAW_SIGNATURE_TEXT!r}, cache=True)",
               "def loop_law(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):",
               f"    return {name}({call})", ""]
-    module = codegen.load_generated("law", "\n".join(lines))
+    source = "\n".join(lines)
+    path = codegen.generated_path("law", source)
+    if not codegen.is_compiled(path):
+        arm = f" for {structure.ARM_NAME}" if hasattr(structure, "ARM_NAME") else ""
+        print(f"ctlib: compiling the law {name}{arm} (once per machine; about a second) ...",
+              flush=True)
+    module = codegen.load_generated("law", source)
     return CompiledLaw(template, module.loop_law, _python(getattr(module, name).py_func, k))
