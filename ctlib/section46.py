@@ -1,25 +1,24 @@
-# ctlib/section46.py - helpers, figures, dashboards and checks of notebook 4.6 (optimal outer loop)
-"""Section 4.6, optimal (LQ) outer-loop design: what ``4.6-optimal-outer-loop`` uses.
+# ctlib/section46.py - set-ups, figures, dashboards and checks of notebook 4.6 (optimal outer loop)
+"""Section 4.6, optimal (LQ) outer-loop design: the machinery ``4.6-optimal-outer-loop`` uses.
 
 The error system of computed torque is n decoupled double integrators
 (4.6.11): ``x = [e; e']``, ``A = [[0, I], [0, 0]]``, ``B = [[0], [I]]``, and
-``u = -K x = -Kp e - Kv e'`` (4.6.14).  This module holds
+``u = -K x = -Kp e - Kv e'`` (4.6.14).  The derivations (the Riccati blocks,
+the closed form (4.6.15)) and the control laws live in the notebook; this
+module holds
 
 * the double integrator and its controllability / observability matrices
   (4.6.7)-(4.6.8): :func:`double_integrator`, :func:`rank_tests`;
-* Problem 4.6-1 by sympy: :func:`riccati_blocks` (the three n x n
-  equations) and :func:`riccati_scalar_solution` (the closed form (4.6.15));
 * comparisons: :func:`lqr_gains` (python-control), :func:`matrix_closed_form`
-  (the matrix reading of (4.6.15)) and where it stops holding;
+  (the matrix reading of (4.6.15)) and :func:`commute`;
 * the loop L(s) = K (sI - A)^-1 B and its margins (Theorem 4.6-1c):
   :func:`loop_transfer`, :func:`margins`, :func:`phase_margin_formula`,
-  :func:`margin_figure`;
-* the two-link runs and the LQ cost along them: :func:`ct_run`,
-  :func:`lq_cost`;
-* Problem 4.6-2: :func:`robustness_table`, :func:`coupled_pd_gravity`;
+  :func:`return_difference_min`, :func:`margin_figure`;
+* set-ups: :func:`example_reference`, :func:`mismatched_plant`, the laws'
+  parameter vector :func:`gain_vector` and the step :func:`rk4_step`;
 * dashboards :func:`tradeoff_dashboard`, :func:`robustness_dashboard`
   (each returns ``update, fig, controls``) and the checks
-  :func:`check_4_6_1`, :func:`check_4_6_2`.
+  :func:`check_4_6_1`, :func:`check_4_6_2a`, :func:`check_4_6_2b`.
 """
 from __future__ import annotations
 
@@ -33,12 +32,11 @@ from .arms import two_link_planar
 from .exercises import Checklist
 from .simulate import simulate
 
-__all__ = ["double_integrator", "sqrt_psd", "rank_tests", "riccati_blocks",
-           "riccati_scalar_solution", "lqr_gains", "matrix_closed_form", "commute",
-           "loop_transfer", "margins", "phase_margin_formula", "return_difference_min",
-           "margin_figure", "lq_optimal_weights", "damping_ratio", "example_reference", "ct_run",
-           "lq_cost", "mismatched_plant", "gain_run", "robustness_table", "coupled_pd_gravity",
-           "tradeoff_dashboard", "robustness_dashboard", "check_4_6_1", "check_4_6_2"]
+__all__ = ["double_integrator", "sqrt_psd", "rank_tests", "lqr_gains", "matrix_closed_form",
+           "commute", "loop_transfer", "margins", "phase_margin_formula", "return_difference_min",
+           "margin_figure", "damping_ratio", "example_reference", "mismatched_plant",
+           "gain_vector", "rk4_step", "plot_stride", "lq_family", "tradeoff_dashboard",
+           "robustness_dashboard", "check_4_6_1", "check_4_6_2a", "check_4_6_2b"]
 
 _cache = {}
 
@@ -90,57 +88,8 @@ def rank_tests(Qp, Qv, n=None):
 
 
 # --------------------------------------------------------------------------
-# Problem 4.6-1: the Riccati equation of the double integrator
+# Gains: python-control and the matrix reading of (4.6.15)
 # --------------------------------------------------------------------------
-def riccati_blocks():
-    """The Riccati equation (4.6.6) of (4.6.11) in n x n blocks (sympy matrix symbols).
-
-    With ``P = [[P1, P2], [P2^T, P4]]``, ``Q = diag(Qp, Qv)`` the left side of
-    (4.6.6) collapses to a 2 x 2 block matrix whose blocks are the three
-    equations of Problem 4.6-1 (the (2, 1) block is the transpose of (1, 2)).
-    Returns the sympy :class:`BlockMatrix`.
-    """
-    import sympy as sp
-
-    n = sp.Symbol("n", integer=True, positive=True)
-    P1, P2, P4, Qp, Qv, R = (sp.MatrixSymbol(s, n, n) for s in ("P1", "P2", "P4", "Q_p", "Q_v", "R"))
-    I, Z = sp.Identity(n), sp.ZeroMatrix(n, n)
-    A = sp.BlockMatrix([[Z, I], [Z, Z]])
-    B = sp.BlockMatrix([[Z], [I]])
-    P = sp.BlockMatrix([[P1, P2], [P2.T, P4]])
-    Q = sp.BlockMatrix([[Qp, Z], [Z, Qv]])
-    return sp.block_collapse(A.T * P + P * A + Q - P * B * R.I * B.T * P)
-
-
-def riccati_scalar_solution():
-    """Solve (4.6.6) for one joint (scalar q_p, q_v, r) and return the gains.
-
-    Returns a dict: ``equations`` (the three scalar equations), ``solutions``
-    (all of sympy's), ``P`` (the positive definite one as a Matrix), ``kp``,
-    ``kv`` (from K = R^-1 B^T P, (4.6.5)) and the symbols ``(q_p, q_v, r)``.
-    """
-    import sympy as sp
-
-    qp, qv, r = sp.symbols("q_p q_v r", positive=True)
-    p1, p2, p4 = sp.symbols("p1 p2 p4", real=True)
-    P = sp.Matrix([[p1, p2], [p2, p4]])
-    A, B = sp.Matrix([[0, 1], [0, 0]]), sp.Matrix([0, 1])
-    ric = A.T * P + P * A + sp.diag(qp, qv) - P * B * B.T * P / r
-    equations = [sp.Eq(ric[0, 0], 0), sp.Eq(ric[0, 1], 0), sp.Eq(ric[1, 1], 0)]
-    solutions = sp.solve([e.lhs for e in equations], [p1, p2, p4], dict=True)
-    test = {qp: 2, qv: 3, r: 5}
-
-    def positive_definite(s):
-        Ps = np.array(P.subs(s).subs(test).evalf(), dtype=complex)
-        return bool(np.all(np.abs(Ps.imag) < 1e-12) and np.all(np.linalg.eigvalsh(Ps.real) > 0))
-
-    (best,) = [s for s in solutions if positive_definite(s)]
-    Pbest = P.subs(best)
-    K = (B.T * Pbest / r).applyfunc(sp.simplify)
-    return {"equations": equations, "solutions": solutions, "P": Pbest, "kp": K[0],
-            "kv": K[1], "symbols": (qp, qv, r)}
-
-
 def lqr_gains(Qp, Qv, R):
     """(Kp, Kv) from ``control.lqr`` on the double integrator, as n x n matrices."""
     import control
@@ -225,7 +174,7 @@ def margin_figure(gains):
     import control
 
     fig = Figure(figsize=(10, 4.2), layout="constrained")
-    axd = fig.subplot_mosaic([["mag", "nyq"], ["ph", "nyq"]])
+    axd = fig.subplot_mosaic([["mag", "nyq"], ["ph", "nyq"]], width_ratios=[1.0, 1.1])
     w = np.logspace(-1, 3, 600)
     for label, kp, kv in gains:
         mag, ph, _ = control.frequency_response(loop_transfer(kp, kv), w)
@@ -236,15 +185,15 @@ def margin_figure(gains):
         axd["ph"].plot([wc], [-180 + pm], "o", color=line.get_color(), ms=4)
         Lj = mag * np.exp(1j * np.radians(ph))
         axd["nyq"].plot(Lj.real, Lj.imag, color=line.get_color(),
-                        label=f"{label}: PM = {pm:.1f} deg")
+                        label=f"PM = {pm:.1f}°")
         axd["nyq"].plot(Lj.real, -Lj.imag, color=line.get_color(), lw=0.6, ls=":")
     axd["mag"].axhline(1, color="0.5", lw=0.8)
-    axd["mag"].set_ylabel("|L(jw)|")
+    axd["mag"].set_ylabel("|L(jω)| (1)")
     axd["mag"].grid(True, which="both", alpha=0.3)
-    axd["mag"].legend(fontsize=7)
+    axd["mag"].legend(fontsize=7, loc="lower left")
     axd["ph"].axhline(-180, color="0.5", lw=0.8)
     axd["ph"].set_ylabel("phase of L (deg)")
-    axd["ph"].set_xlabel("frequency w (rad/s)")
+    axd["ph"].set_xlabel("frequency ω (rad/s)")
     axd["ph"].grid(True, which="both", alpha=0.3)
     ax = axd["nyq"]
     u = np.linspace(0, 2 * math.pi, 200)
@@ -254,23 +203,12 @@ def margin_figure(gains):
     ax.set_xlim(-3, 1)
     ax.set_ylim(-2, 2)
     ax.set_aspect("equal")
-    ax.set_xlabel("Re L(jw)")
-    ax.set_ylabel("Im L(jw)")
-    ax.set_title("Nyquist plot of L(s) = (kv s + kp)/s^2", fontsize=9)
+    ax.set_xlabel("Re L(jω) (1)")
+    ax.set_ylabel("Im L(jω) (1)")
+    ax.set_title("Nyquist plot of L(s) = (kv s + kp)/s²", fontsize=9)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     return fig
-
-
-def lq_optimal_weights(kp, kv, R=1.0):
-    """Weights (Qp, Qv) for which given PD gains are LQ-optimal, or None.
-
-    Inverting (4.6.15): ``Qp = kp^2 R`` and ``Qv = (kv^2 - 2 kp) R``; the gains
-    are optimal for some weights exactly when ``kv^2 >= 2 kp`` (damping ratio
-    at least 1/sqrt(2)).
-    """
-    qv = (kv**2 - 2 * kp) * R
-    return (kp**2 * R, qv) if qv >= -1e-12 * max(1.0, kv**2) else None
 
 
 def damping_ratio(kp, kv):
@@ -279,28 +217,11 @@ def damping_ratio(kp, kv):
 
 
 # --------------------------------------------------------------------------
-# The two-link runs
+# Set-ups of the two-link runs
 # --------------------------------------------------------------------------
 def example_reference():
     """q_d of Example 4.4-1: theta1 = 0.1 sin(pi t), theta2 = 0.1 cos(pi t) (rad)."""
     return paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])
-
-
-def ct_run(kp, kv, t_final=3.0, dt=1e-3):
-    """PD computed torque on the exact two-link arm (Example 4.4-1 set-up), from rest at q = 0."""
-    return simulate(_arm(), controllers.computed_torque(_arm(), kp, kv), example_reference(),
-                    t_final, dt=dt)
-
-
-def lq_cost(res, Qp, Qv, R, kp, kv):
-    """The performance index (4.6.4) along a run, by the trapezoidal rule (all joints).
-
-    ``u = -Kv e' - Kp e`` is the outer-loop signal (4.6.14).
-    """
-    e, ed = res.e, res.ed
-    u = -(np.asarray(kv) * ed + np.asarray(kp) * e)
-    integrand = (np.asarray(Qp) * e**2 + np.asarray(Qv) * ed**2 + np.asarray(R) * u**2).sum(axis=1)
-    return 0.5 * float(np.sum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(res.t)))
 
 
 def mismatched_plant(payload=1.0, friction=0.1):
@@ -309,45 +230,43 @@ def mismatched_plant(payload=1.0, friction=0.1):
     return _arm().with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
 
 
-def gain_run(kp, kv, law="pd_gravity", payload=1.0, friction=0.1, t_final=4.0, dt=1e-3):
-    """PD-gravity or approximate CT with nominal model on the mismatched plant (compiled)."""
-    factory = controllers.pd_gravity if law == "pd_gravity" else controllers.approximate_computed_torque
-    return simulate(mismatched_plant(payload, friction), factory(_arm(), kp, kv), example_reference(),
-                    t_final, dt=dt)
+def gain_vector(kp, kv, n=2):
+    """The parameter vector p = [Kp (row by row), Kv (row by row)] of the notebook's laws.
 
-
-def coupled_pd_gravity(Kp, Kv, model=None):
-    """PD-gravity with full gain matrices: tau = Kp e + Kv e' + G(q) (a plain function).
-
-    The compiled controllers take per-joint gains only, so coupled LQ gains
-    run on the (slow) plain-function path of :func:`ctlib.simulate`.
+    ``kp``, ``kv``: a scalar (the same gain on every joint), per-joint gains
+    (a diagonal matrix) or full n x n matrices (coupled gains, e.g. from
+    :func:`ctlib.controllers.lq_gains_riccati`).
     """
-    model = model or _arm()
-    Kp, Kv = np.asarray(Kp, float), np.asarray(Kv, float)
+    def matrix(k, name):
+        k = np.asarray(k, dtype=float)
+        if k.ndim < 2:
+            k = np.diag(np.broadcast_to(k, n))
+        if k.shape != (n, n):
+            raise ValueError(f"{name} must be a scalar, {n} per-joint gains or an {n} x {n} "
+                             f"matrix, got shape {k.shape}")
+        return k
 
-    def law(t, q, qd, ref):
-        return Kp @ (ref.q - q) + Kv @ (ref.qd - qd) + model.G(q)
-
-    return law
+    return np.concatenate([matrix(kp, "kp").ravel(), matrix(kv, "kv").ravel()])
 
 
-def robustness_table(designs, payload=1.0, friction=0.1, t_final=4.0, after=2.0):
-    """Problem 4.6-2: rows (name, kp, kv, zeta, LQ-optimal?, law, max |e| after, peak tau).
+TRADEOFF_T = 3.0                 # s, length of the trade-off runs
+MAX_STEPS = 60000                # finest trade-off grid: dt = 50 us (about 0.3 s per run)
 
-    ``designs``: list of (name, kp, kv) with per-joint gains (scalars or
-    pairs).  Both PD-gravity and approximate CT are run on the mismatched plant.
+
+def rk4_step(kp, kv, t_final=TRADEOFF_T, dt_max=1e-3, max_steps=None):
+    """A Runge-Kutta step for the error poles of s^2 + kv s + kp: |p| dt <= 1, dt <= dt_max.
+
+    RK4 on e' = p e is stable only for |p| dt < 2.78 (real p), so a fixed step
+    of 1 ms cannot follow poles faster than about 2800 1/s.  The step is the
+    largest dt = t_final / N (N whole) with |p_fastest| dt <= 1, but not below
+    ``t_final / max_steps`` (default :data:`MAX_STEPS`).  Returns ``(dt, fine_enough)``; ``fine_enough``
+    is False when the cap stopped the step from reaching |p| dt <= 2.5.
     """
-    rows = []
-    for name, kp, kv in designs:
-        kp_a, kv_a = np.broadcast_to(kp, 2).astype(float), np.broadcast_to(kv, 2).astype(float)
-        zeta = [damping_ratio(a, b) for a, b in zip(kp_a, kv_a)]
-        optimal = all(lq_optimal_weights(a, b) is not None for a, b in zip(kp_a, kv_a))
-        for law in ("pd_gravity", "approximate_ct"):
-            res = gain_run(kp_a, kv_a, law, payload, friction, t_final)
-            rows.append({"design": name, "kp": kp_a, "kv": kv_a, "zeta": np.array(zeta),
-                         "lq_optimal": optimal, "law": law, "max_error": res.max_error(after),
-                         "peak_torque": res.peak_torque(), "status": res.status})
-    return rows
+    fastest = float(np.abs(np.roots([1.0, kv, kp])).max())
+    n_steps = max(int(math.ceil(t_final / dt_max - 1e-9)), int(math.ceil(t_final * fastest)))
+    n_steps = min(n_steps, MAX_STEPS if max_steps is None else int(max_steps))
+    dt = t_final / n_steps
+    return dt, fastest * dt <= 2.5
 
 
 # --------------------------------------------------------------------------
@@ -361,12 +280,22 @@ def _log_slider(value, lo, hi, name):
                             style={"description_width": "initial"}, layout=w.Layout(width="420px"))
 
 
-def tradeoff_dashboard():
+PLOT_POINTS = 3000               # points per plotted line (the runs are thinned to this)
+
+
+def plot_stride(n_samples):
+    """Every how many samples a line is drawn (at most about PLOT_POINTS points)."""
+    return max(1, int(math.ceil(n_samples / PLOT_POINTS)))
+
+
+def tradeoff_dashboard(law, arm):
     """LQ weights -> gains -> poles, error and torque of the two-link arm; ``(update, fig, controls)``.
 
-    ``update(Qp=1e4, Qv=200, R=1)``: scalar weights for both joints; the
-    defaults give the Example 4.4-1 gains kp = 100, kv = 20.  Exact PD
-    computed torque on the Example 4.4-1 arm and trajectory, 3 s, dt = 1 ms.
+    ``law(t, q, qd, q_d, qd_d, qdd_d, p)`` is the notebook's computed-torque
+    law with ``p`` = :func:`gain_vector` ``(kp, kv)``, run on ``arm`` (the
+    exact model) along the Example 4.4-1 trajectory for 3 s with the step of
+    :func:`rk4_step`.  ``update(Qp=1e4, Qv=200, R=1)``: scalar weights for
+    both joints; the defaults give the Example 4.4-1 gains kp = 100, kv = 20.
     """
     fig = Figure(figsize=(10, 4.6), layout="constrained")
     axd = fig.subplot_mosaic([["poles", "e"], ["poles", "tau"]], width_ratios=[1.0, 1.6])
@@ -374,7 +303,7 @@ def tradeoff_dashboard():
     (poles,) = ax_p.plot([], [], "x", ms=9, mew=2, color="tab:red", label="closed-loop poles")
     (ref_poles,) = ax_p.plot([-10, -10], [0, 0], "o", mfc="none", color="0.4",
                              label="Example 4.4-1 (kp = 100, kv = 20)")
-    (zeta_line,) = ax_p.plot([], [], color="0.7", lw=0.8, ls="--", label="zeta = 1/sqrt(2)")
+    (zeta_line,) = ax_p.plot([], [], color="0.7", lw=0.8, ls="--", label="ζ = 1/√2")
     ax_p.axhline(0, color="0.5", lw=0.6)
     ax_p.axvline(0, color="0.5", lw=0.6)
     ax_p.set_xlabel("Re s (1/s)")
@@ -391,47 +320,64 @@ def tradeoff_dashboard():
     axd["tau"].grid(True, alpha=0.3)
     axd["tau"].legend(fontsize=7, loc="upper right")
     axd["e"].sharex(axd["tau"])
+    reference = example_reference()
 
     def update(Qp=1e4, Qv=200.0, R=1.0):
         kp, kv = controllers.lq_gains(Qp, Qv, R)
-        res = ct_run(kp, kv)
-        if not res.ok:
-            raise RuntimeError(res.status)
+        dt, fine = rk4_step(kp, kv)
+        res = simulate(arm, law, reference, TRADEOFF_T, dt=dt, params=gain_vector(kp, kv))
         p = np.roots([1.0, kv, kp])
         poles.set_data(p.real, p.imag)
         big = max(12.0, 1.15 * np.abs(p).max())
         zeta_line.set_data(np.r_[-big, 0, -big], np.r_[big, 0, -big])
         ax_p.set_xlim(-big, 0.1 * big)
         ax_p.set_ylim(-big, big)
+        k = plot_stride(res.t.size)
         for i in range(2):
-            e_lines[i].set_data(res.t, res.e[:, i])
-            tau_lines[i].set_data(res.t, res.tau[:, i])
+            e_lines[i].set_data(res.t[::k], res.e[::k, i])
+            tau_lines[i].set_data(res.t[::k], res.tau[::k, i])
         for key in ("e", "tau"):
             axd[key].relim()
             axd[key].autoscale_view()
         pm, _ = phase_margin_formula(kp, kv)
-        cost = lq_cost(res, Qp, Qv, R, kp, kv)
-        return (f"Kp = {kp:.4g}, Kv = {kv:.4g} (zeta = {damping_ratio(kp, kv):.3f}); poles "
-                f"{', '.join(f'{z:.3g}' for z in p)}; phase margin {pm:.1f} deg\n"
-                f"max |e| for t >= 1 s = {res.max_error(1.0):.2e} rad; peak |tau| = "
-                f"{res.peak_torque():.4g} N m; PI (4.6.4) along the run = {cost:.4g}")
+        head = (f"Kp = {kp:.4g}, Kv = {kv:.4g} (ζ = {damping_ratio(kp, kv):.3f}); poles "
+                f"{', '.join(f'{z:.3g}' for z in p)}; phase margin {pm:.1f} deg; "
+                f"RK4 step {dt * 1e3:.3g} ms")
+        if not res.ok:
+            why = ("step too large for these gains" if not fine else "the run failed")
+            axd["e"].set_title(f"{why}: {res.status}"[:90], color="tab:red", fontsize=9)
+            return f"{head}\n{why}: {res.status}"
+        axd["e"].set_title("")
+        return (f"{head}\nmax |e| for t >= 1 s = {res.max_error(1.0):.2e} rad; peak |tau| = "
+                f"{res.peak_torque():.4g} N m")
 
     controls = dict(Qp=_log_slider(1e4, 0, 8, "Qp"), Qv=_log_slider(200.0, -2, 6, "Qv"),
                     R=_log_slider(1.0, -3, 3, "R"))
     return update, fig, controls
 
 
-ROBUST_LAWS = {"PD-gravity (4.4.49)": "pd_gravity", "approximate CT (4.4.43)": "approximate_ct"}
+ROBUST_T = 4.0                   # s, length of the robustness runs
+ROBUST_AFTER = 2.0               # s, errors are measured from here on
 
 
-def robustness_dashboard():
+def lq_family(kp, kv):
+    """Whether PD gains (kp, kv) are LQ gains (4.6.15) for some weights: kv^2 >= 2 kp."""
+    return bool(kv**2 >= 2 * kp * (1 - 1e-12))
+
+
+def robustness_dashboard(laws):
     """LQ gains vs hand-picked gains on the mismatched arm; ``(update, fig, controls)``.
 
-    ``update(law, payload, friction, kp_hand, kv_hand, Qp, Qv)``: the law
-    (nominal model m2 = 1 kg, no friction), the plant's payload (kg) and
-    friction (viscous N m s/rad and Coulomb N m), hand-picked gains, and LQ
-    weights (R = 1: only the ratios matter).  4 s, dt = 1 ms, compiled.
+    ``laws``: dict label -> law ``(t, q, qd, q_d, qd_d, qdd_d, p)`` with
+    ``p`` = :func:`gain_vector` ``(kp, kv)`` (the notebook's PD-gravity and
+    computed-torque laws, built on the nominal model m2 = 1 kg, no friction).
+    ``update(law, payload, friction, kp_hand, kv_hand, Qp, Qv)``: the law's
+    label, the plant's payload (kg) and friction (viscous N m s/rad and
+    Coulomb N m), hand-picked gains, and LQ weights (R = 1: only the ratios
+    matter).  4 s at dt = 1 ms.
     """
+    import ipywidgets as wdg
+
     fig = Figure(figsize=(10, 4.2), layout="constrained")
     ax_e, ax_t = fig.subplots(2, 1, sharex=True)
     (e_hand,) = ax_e.plot([], [], lw=1.3, label="hand-picked gains")
@@ -439,40 +385,38 @@ def robustness_dashboard():
     (t_hand,) = ax_t.plot([], [], lw=1.2, label="hand-picked gains")
     (t_lq,) = ax_t.plot([], [], lw=1.2, label="LQ gains")
     ax_e.set_ylabel("|e(t)| (rad)")
-    ax_t.set_ylabel("|tau(t)| (N m)")
+    ax_t.set_ylabel("|τ(t)| (N m)")
     ax_t.set_xlabel("time t (s)")
     for ax in (ax_e, ax_t):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
+    reference = example_reference()
+    first = next(iter(laws))
 
-    def update(law="pd_gravity", payload=1.0, friction=0.1, kp_hand=100.0, kv_hand=6.0,
+    def update(law=first, payload=1.0, friction=0.1, kp_hand=100.0, kv_hand=6.0,
                Qp=1e4, Qv=0.0):
         kp_lq, kv_lq = controllers.lq_gains(Qp, Qv, 1.0)
-        runs = {}
-        for key, kp, kv in (("hand", kp_hand, kv_hand), ("lq", kp_lq, kv_lq)):
-            runs[key] = gain_run(kp, kv, law, payload, friction)
-        for (el, tl), res in zip(((e_hand, t_hand), (e_lq, t_lq)), runs.values()):
+        plant = mismatched_plant(payload, friction)
+        lines = []
+        for (el, tl), (key, kp, kv) in zip(((e_hand, t_hand), (e_lq, t_lq)),
+                                          (("hand", kp_hand, kv_hand), ("LQ", kp_lq, kv_lq))):
+            res = simulate(plant, laws[law], reference, ROBUST_T, params=gain_vector(kp, kv))
             el.set_data(res.t, np.linalg.norm(res.e, axis=1))
             tl.set_data(res.t, np.linalg.norm(res.tau, axis=1))
+            lines.append(f"{key}: kp = {kp:.4g}, kv = {kv:.4g} (ζ = {damping_ratio(kp, kv):.2f}): "
+                         f"max |e| for t >= {ROBUST_AFTER:g} s = {res.max_error(ROBUST_AFTER):.3g} "
+                         f"rad, peak |tau| = {res.peak_torque():.3g} N m"
+                         + ("" if res.ok else f" -- {res.status}"))
         for ax in (ax_e, ax_t):
             ax.relim()
             ax.autoscale_view()
-        w = lq_optimal_weights(kp_hand, kv_hand)
-        verdict = (f"hand gains are LQ-optimal for Qp = {w[0]:.4g}, Qv = {w[1]:.4g} (R = 1)"
-                   if w is not None else
-                   f"hand gains are not LQ-optimal for any weights: kv^2 = {kv_hand**2:.4g} "
+        verdict = (f"hand gains: kv^2 = {kv_hand**2:.4g} >= 2 kp = {2 * kp_hand:.4g}, so they are "
+                   "LQ gains for some weights" if lq_family(kp_hand, kv_hand) else
+                   f"hand gains are not LQ gains for any weights: kv^2 = {kv_hand**2:.4g} "
                    f"< 2 kp = {2 * kp_hand:.4g}")
-        lines = []
-        for key, kp, kv in (("hand", kp_hand, kv_hand), ("LQ", kp_lq, kv_lq)):
-            res = runs[key.lower()]
-            lines.append(f"{key}: kp = {kp:.4g}, kv = {kv:.4g} (zeta = {damping_ratio(kp, kv):.2f}): "
-                         f"max |e| for t >= 2 s = {res.max_error(2.0):.3g} rad, peak |tau| = "
-                         f"{res.peak_torque():.3g} N m" + ("" if res.ok else f" -- {res.status}"))
         return "\n".join(lines + [verdict])
 
-    import ipywidgets as wdg
-
-    controls = dict(law=ROBUST_LAWS, payload=(1.0, 0.0, 3.0, 0.1), friction=(0.1, 0.0, 1.0, 0.05),
+    controls = dict(law=list(laws), payload=(1.0, 0.0, 3.0, 0.1), friction=(0.1, 0.0, 1.0, 0.05),
                     kp_hand=(100.0, 10.0, 2500.0, 10.0), kv_hand=(6.0, 0.5, 100.0, 0.5),
                     Qp=_log_slider(1e4, 1, 8, "Qp (LQ)"),
                     Qv=wdg.FloatSlider(value=0.0, min=0.0, max=2000.0, step=10.0,
@@ -488,6 +432,11 @@ _TEST_WEIGHTS = ((1.0, 0.0, 1.0), (1e4, 200.0, 1.0), (2.0, 3.0, 5.0), (400.0, 10
                  (7.0, 0.5, 30.0))
 
 
+def _not_done(title, what):
+    print(f"{title}: not done yet -- {what}")
+    return False
+
+
 def check_4_6_1(riccati_solution, show=True):
     """Problem 4.6-1: the Riccati solution of one double integrator.
 
@@ -496,10 +445,9 @@ def check_4_6_1(riccati_solution, show=True):
     Riccati residual (4.6.6) vanishes, P is positive definite, and
     K = R^-1 B^T P equals both (4.6.15) and ``control.lqr``.
     """
+    if riccati_solution is None:
+        return _not_done("Problem 4.6-1", "replace None with a function riccati_solution(qp, qv, r)")
     c = Checklist("Problem 4.6-1")
-    if not c.check(riccati_solution is not None, "answer given",
-                   "not done yet: replace None with a function riccati_solution(qp, qv, r)"):
-        return c.done(show)
     A, B = double_integrator(1)
     residual_ok = pd_ok = gains_ok = True
     try:
@@ -526,52 +474,77 @@ def check_4_6_1(riccati_solution, show=True):
     return c.done(show)
 
 
-HAND_GAINS = (100.0, 20.0)          # Example 4.4-3 with omega_n = 10
+def check_4_6_2a(weights, show=True):
+    """Problem 4.6-2(a): weights (Qp, Qv, R) whose LQ gains are kp = 625, kv = 50.
 
-
-def check_4_6_2(answer, show=True):
-    """Problem 4.6-2: LQ gains for PD-gravity under payload and friction mismatch.
-
-    ``answer`` is a dict with
-
-    ``"inverse"``: weights (Qp, Qv, R) whose LQ gains (4.6.15) are the
-    Example 4.4-3 gains for omega_n = 25 (kp = 625, kv = 50);
-
-    ``"robust"``: scalar or diagonal weights (Qp, Qv, R) whose gains, in
-    PD-gravity on the arm carrying a 1 kg payload with friction 0.1 (the
-    controller knows neither), halve the largest error for 2 s <= t <= 4 s
-    of the hand-picked Example 4.4-3 gains (kp = 100, kv = 20) with peak
-    torque at most 100 N m.
+    Those are the Example 4.4-3 gains for omega_n = 25 rad/s; the check runs
+    the weights through (4.6.15) (:func:`ctlib.controllers.lq_gains`).
     """
-    c = Checklist("Problem 4.6-2")
-    if not c.check(answer is not None, "answer given",
-                   'not done yet: replace None with {"inverse": (Qp, Qv, R), "robust": (Qp, Qv, R)}'):
-        return c.done(show)
-    if not isinstance(answer, dict) or not {"inverse", "robust"} <= set(answer):
-        c.check(False, "", 'the answer should be a dict with keys "inverse" and "robust"')
-        return c.done(show)
+    title = "Problem 4.6-2(a)"
+    if weights is None:
+        return _not_done(title, "replace None with the weights (Qp, Qv, R)")
+    c = Checklist(title)
     try:
-        kp, kv = controllers.lq_gains(*answer["inverse"])
-        c.check(np.allclose([kp, kv], [625.0, 50.0], rtol=1e-6),
-                f"LQ gains kp = {kp:.4g}, kv = {kv:.4g}: Example 4.4-3's omega_n = 25 gains "
-                "are LQ-optimal",
-                f"those weights give kp = {kp:.4g}, kv = {kv:.4g}, not 625, 50: invert (4.6.15)")
+        kp, kv = controllers.lq_gains(*weights)
+        kp, kv = float(kp), float(kv)
     except (TypeError, ValueError) as exc:
-        c.check(False, "", f'"inverse" should be three non-negative numbers (Qp, Qv, R): {exc}')
-    try:
-        kp, kv = controllers.lq_gains(*answer["robust"])
-    except (TypeError, ValueError) as exc:
-        c.check(False, "", f'"robust" should be scalar or diagonal weights (Qp, Qv, R): {exc}')
+        c.check(False, "", f"give three non-negative numbers (Qp, Qv, R), R > 0: {exc}")
         return c.done(show)
-    kp_a, kv_a = np.broadcast_to(kp, 2).astype(float), np.broadcast_to(kv, 2).astype(float)
-    ref = gain_run(*HAND_GAINS, "pd_gravity")
-    res = gain_run(kp_a, kv_a, "pd_gravity")
-    e_ref, e = ref.max_error(2.0), res.max_error(2.0)
-    c.check(res.ok and e <= 0.5 * e_ref,
-            f"max |e| for t >= 2 s = {e:.3g} rad <= half of the hand-picked {e_ref:.3g} rad",
-            f"max |e| for t >= 2 s = {e:.3g} rad; the target is <= {0.5 * e_ref:.3g} rad (half of "
-            "the hand-picked gains'): weight the position error more")
+    c.check(math.isclose(kp, 625.0, rel_tol=1e-6), "kp = 625",
+            f"these weights give kp = {kp:.4g}: kp depends on Qp / R only -- invert that part "
+            "of (4.6.15)")
+    c.check(math.isclose(kv, 50.0, rel_tol=1e-6), "kv = 50",
+            f"these weights give kv = {kv:.4g}: kv^2 = 2 kp + Qv / R -- solve it for Qv")
+    return c.done(show)
+
+
+ROBUST_TARGET = (0.05, 65.0)     # Problem 4.6-2(b): max |e| (rad) for t >= 2 s, peak |tau| (N m)
+
+
+def check_4_6_2b(weights, law=None, show=True):
+    """Problem 4.6-2(b): LQ weights for PD-gravity on the mismatched arm.
+
+    ``weights`` = (Qp, Qv, R), scalars or per-joint (diagonal) weights.  The
+    gains (4.6.15) run PD plus gravity on :func:`mismatched_plant` along the
+    Example 4.4-1 trajectory for 4 s: ``law`` is the notebook's PD-gravity
+    law with ``p`` = :func:`gain_vector` ``(kp, kv)`` (already compiled, so
+    the check is quick); None runs :func:`ctlib.controllers.pd_gravity` with
+    the nominal model instead.  Wanted: max |e| for t >= 2 s at most 0.05 rad with
+    peak |tau| at most 65 N m -- a torque the hand-picked omega_n = 10 gains
+    (peak 62 N m) nearly use already.  Raising the gains of both joints
+    together cannot meet both.
+    """
+    title = "Problem 4.6-2(b)"
+    if weights is None:
+        return _not_done(title, "replace None with the weights (Qp, Qv, R)")
+    c = Checklist(title)
+    try:
+        kp, kv = controllers.lq_gains(*weights)
+        kp_a, kv_a = (np.broadcast_to(np.asarray(k, float), 2).copy() for k in (kp, kv))
+        if np.ndim(kp) == 2:
+            raise ValueError("use scalar or per-joint (diagonal) weights")
+    except (TypeError, ValueError) as exc:
+        c.check(False, "", f"give scalar or per-joint weights (Qp, Qv, R): {exc}")
+        return c.done(show)
+    if law is None:
+        law, params = controllers.pd_gravity(_arm(), kp_a, kv_a), None
+    else:
+        params = gain_vector(kp_a, kv_a)
+    res = simulate(mismatched_plant(), law, example_reference(), ROBUST_T, params=params)
+    e_max, tau_max = ROBUST_TARGET
+    err = np.abs(res.e[res.t >= ROBUST_AFTER]).max(axis=0) if res.ok else np.full(2, np.inf)
     peak = res.peak_torque()
-    c.check(peak <= 100.0, f"peak |tau| = {peak:.3g} N m <= 100 N m",
-            f"peak |tau| = {peak:.3g} N m > 100 N m: raise R or lower Qp")
+    c.check(res.ok, "the run stays bounded", f"the run failed: {res.status}")
+    worse = int(np.argmax(err)) + 1
+    c.check(err.max() <= e_max,
+            f"max |e| for t >= 2 s = {err.max():.3g} rad <= {e_max} rad",
+            f"max |e| for t >= 2 s = {err.max():.3g} rad (joint {worse} is the worse one) "
+            f"> {e_max} rad: that joint needs more stiffness")
+    equal = bool(np.allclose(kp_a[0], kp_a[1]) and np.allclose(kv_a[0], kv_a[1]))
+    c.check(peak <= tau_max, f"peak |tau| = {peak:.3g} N m <= {tau_max} N m",
+            f"peak |tau| = {peak:.3g} N m > {tau_max} N m: "
+            + ("the same gains on both joints run into the torque limit before the error "
+               "target -- give the joints different weights, and find which joint's gains "
+               "set the torque peak" if equal else
+               "find which joint's gains set the torque peak (at t near 0) and lower those"))
     return c.done(show)

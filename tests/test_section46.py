@@ -1,10 +1,11 @@
 # test_section46.py - tests of ctlib.section46 (notebook 4.6, optimal outer loop)
-"""LQ design of the computed-torque outer loop: Riccati solutions, margins, runs, checks."""
+"""LQ design of the computed-torque outer loop: gains, margins, step choice, dashboards, checks."""
 import math
 import time
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from scipy.linalg import solve_continuous_are
 
 import ctlib
@@ -12,6 +13,24 @@ from ctlib import section46 as s46
 from ctlib.controllers import lq_gains, lq_gains_riccati
 
 WEIGHTS = [(1.0, 0.0, 1.0), (1e4, 200.0, 1.0), (2.0, 3.0, 5.0), (400.0, 10.0, 0.1)]
+
+# The notebook's two laws, written the same way (p = s46.gain_vector(kp, kv)).
+ARM = ctlib.arms.two_link_planar()
+inverse_dynamics, G = ARM.jit.inverse_dynamics, ARM.jit.G
+
+
+def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
+    Kp, Kv = p[:4].reshape(2, 2), p[4:].reshape(2, 2)
+    return inverse_dynamics(q, qd, qdd_d + Kv @ (qd_d - qd) + Kp @ (q_d - q))
+
+
+def pd_gravity(t, q, qd, q_d, qd_d, qdd_d, p):
+    Kp, Kv = p[:4].reshape(2, 2), p[4:].reshape(2, 2)
+    return Kp @ (q_d - q) + Kv @ (qd_d - qd) + G(q)
+
+
+LAWS = {"PD-gravity": pd_gravity, "approximate CT": pd_computed_torque}
+REF = s46.example_reference()
 
 
 def test_rank_tests():
@@ -22,28 +41,6 @@ def test_rank_tests():
     np.testing.assert_allclose(s46.sqrt_psd(np.diag([4.0, 9.0])), np.diag([2.0, 3.0]))
     with pytest.raises(ValueError, match="semidefinite"):
         s46.sqrt_psd(np.diag([1.0, -1.0]))
-
-
-def test_riccati_blocks_are_the_three_equations():
-    b = s46.riccati_blocks().blocks
-    assert str(b[0, 0]) == "-P2*R**(-1)*P2.T + Q_p"
-    assert str(b[0, 1]) == "P1 - P2*R**(-1)*P4"
-    assert str(b[1, 1]) == "P2 - P4*R**(-1)*P4 + Q_v + P2.T"
-
-
-def test_riccati_scalar_solution_is_4_6_15_and_solves_the_riccati_equation():
-    sol = s46.riccati_scalar_solution()
-    qp, qv, r = sol["symbols"]
-    A, B = s46.double_integrator(1)
-    for w in WEIGHTS:
-        subs = dict(zip((qp, qv, r), w))
-        P = np.array(sol["P"].subs(subs).evalf(), dtype=float)
-        np.testing.assert_allclose(P, solve_continuous_are(A, B, np.diag(w[:2]), [[w[2]]]),
-                                   rtol=1e-10, atol=1e-12)
-        kp, kv = float(sol["kp"].subs(subs)), float(sol["kv"].subs(subs))
-        np.testing.assert_allclose([kp, kv], [math.sqrt(w[0] / w[2]),
-                                              math.sqrt(2 * math.sqrt(w[0] / w[2]) + w[1] / w[2])])
-    assert len(sol["solutions"]) == 4
 
 
 @pytest.mark.parametrize("Qp, Qv, R", WEIGHTS + [([1e6, 1e4], [0.0, 50.0], [1.0, 2.0])])
@@ -87,38 +84,71 @@ def test_margins_and_return_difference():
     assert s46.return_difference_min(Kp, Kv) >= 1 - 1e-9
 
 
-def test_lq_optimal_weights_invert_4_6_15():
-    for kp, kv in [(100.0, 20.0), (625.0, 50.0), (100.0, math.sqrt(200.0))]:
-        w = s46.lq_optimal_weights(kp, kv, R=2.0)
-        np.testing.assert_allclose(lq_gains(w[0], max(w[1], 0.0), 2.0), (kp, kv), rtol=1e-9)
-    assert s46.lq_optimal_weights(100.0, 6.0) is None
+def test_margin_figure_labels_and_legend_off_the_nyquist_curve():
+    fig = s46.margin_figure([("a", 100.0, 20.0), ("b", 100.0, 6.0)])
+    FigureCanvasAgg(fig).draw()
+    axes = {ax.get_xlabel(): ax for ax in fig.axes}
+    assert "frequency ω (rad/s)" in axes and "Re L(jω) (1)" in axes
+    nyq = axes["Re L(jω) (1)"]
+    legend_box = nyq.get_legend().get_window_extent()
+    assert not legend_box.overlaps(nyq.get_window_extent())       # beside the plot, not on it
+    assert all(ax.get_ylabel() for ax in fig.axes)
+
+
+def test_lq_family_and_damping_ratio():
+    assert s46.lq_family(100.0, 20.0) and s46.lq_family(100.0, math.sqrt(200.0))
+    assert not s46.lq_family(100.0, 6.0)
     assert s46.damping_ratio(100.0, 20.0) == pytest.approx(1.0)
 
 
-def test_lq_cost_along_the_run_equals_half_x0_P_x0():
-    Qp, Qv, R = 1e4, 200.0, 1.0
-    kp, kv = lq_gains(Qp, Qv, R)
-    res = s46.ct_run(kp, kv, t_final=3.0)
-    A, B = s46.double_integrator(1)
-    P = solve_continuous_are(A, B, np.diag([Qp, Qv]), [[R]])
-    x0 = [np.array([0.0, 0.1 * math.pi]), np.array([0.1, 0.0])]   # e(0), e'(0) per joint
-    assert s46.lq_cost(res, Qp, Qv, R, kp, kv) == pytest.approx(sum(0.5 * x @ P @ x for x in x0), rel=1e-4)
+def test_gain_vector():
+    np.testing.assert_array_equal(s46.gain_vector(100.0, 20.0), [100, 0, 0, 100, 20, 0, 0, 20])
+    np.testing.assert_array_equal(s46.gain_vector([1.0, 2.0], [3.0, 4.0]), [1, 0, 0, 2, 3, 0, 0, 4])
+    K = np.array([[1.0, 2.0], [3.0, 4.0]])
+    np.testing.assert_array_equal(s46.gain_vector(K, 2 * K), np.r_[K.ravel(), 2 * K.ravel()])
+    with pytest.raises(ValueError, match="kp must be"):
+        s46.gain_vector(np.ones((3, 3)), 1.0)
 
 
-def test_robustness_runs():
-    rows = s46.robustness_table([("critical", 100.0, 20.0), ("underdamped", 100.0, 6.0)])
-    err = {(r["design"], r["law"]): r["max_error"] for r in rows}
-    assert err["underdamped", "pd_gravity"] > err["critical", "pd_gravity"]
-    assert all(r["status"] == "ok" for r in rows)
-    assert [r["lq_optimal"] for r in rows] == [True, True, False, False]
+def test_notebook_laws_equal_the_builtin_ones():
+    rng = np.random.default_rng(1)
+    ct = ctlib.controllers.computed_torque(ARM, [100.0, 50.0], [20.0, 14.0])
+    pdg = ctlib.controllers.pd_gravity(ARM, [100.0, 50.0], [20.0, 14.0])
+    p = s46.gain_vector([100.0, 50.0], [20.0, 14.0])
+    for t in rng.uniform(0, 3, 4):
+        q, qd = rng.normal(size=2), rng.normal(size=2)
+        np.testing.assert_allclose(pd_computed_torque(t, q, qd, *REF(t), p), ct.torque(t, q, qd, REF(t)))
+        np.testing.assert_allclose(pd_gravity(t, q, qd, *REF(t), p), pdg.torque(t, q, qd, REF(t)))
     plant = s46.mismatched_plant(1.0, 0.1)
     assert plant.values["m2"] == 2.0 and plant.values["fd1"] == 0.1
-    # the plain-function coupled law with diagonal gains equals the compiled PD-gravity
-    kp, kv = lq_gains([1e6, 1e4], [0.0, 0.0], 1.0)
-    slow = ctlib.simulate(plant, s46.coupled_pd_gravity(np.diag(kp), np.diag(kv)),
-                          s46.example_reference(), 0.5, dt=0.005)
-    fast = s46.gain_run(kp, kv, t_final=0.5, dt=0.005)
-    np.testing.assert_allclose(slow.q, fast.q, atol=1e-10)
+    ours = ctlib.simulate(plant, pd_gravity, REF, 0.5, params=p)
+    builtin = ctlib.simulate(plant, pdg, REF, 0.5)
+    np.testing.assert_allclose(ours.q, builtin.q, atol=1e-10)
+
+
+# --- the Runge-Kutta step of the trade-off runs --------------------------------------------
+
+def test_rk4_step_follows_the_fastest_pole():
+    assert s46.rk4_step(100.0, 20.0) == (1e-3, True)
+    kp, kv = lq_gains(1e4, 1e5, 1e-3)                 # the issue's case: kv = 1e4
+    dt, fine = s46.rk4_step(kp, kv)
+    fastest = np.abs(np.roots([1.0, kv, kp])).max()
+    assert fine and fastest * dt <= 1.0 + 1e-9 and fastest * dt > 0.9
+    n = s46.TRADEOFF_T / dt
+    assert abs(n - round(n)) < 1e-9                    # a whole number of steps
+    assert s46.rk4_step(kp, kv, max_steps=3000) == (1e-3, False)
+
+
+def test_every_tradeoff_setting_runs():
+    """Corners and middle of the sliders: LQ is stable, so no run may diverge."""
+    for Qp in (1.0, 1e4, 1e8):
+        for Qv in (1e-2, 1e2, 1e6):
+            for R in (1e-3, 1.0, 1e3):
+                kp, kv = lq_gains(Qp, Qv, R)
+                dt, fine = s46.rk4_step(kp, kv)
+                res = ctlib.simulate(ARM, pd_computed_torque, REF, s46.TRADEOFF_T, dt=dt,
+                                     params=s46.gain_vector(kp, kv))
+                assert fine and res.ok, (Qp, Qv, R, res.status)
 
 
 # --- dashboards --------------------------------------------------------------------------
@@ -129,34 +159,68 @@ def timed(update, **params):
     return text, (time.perf_counter() - start) * 1e3
 
 
-def test_tradeoff_dashboard():
-    update, fig, controls = s46.tradeoff_dashboard()
+def test_tradeoff_dashboard_plots_the_run_of_each_slider_setting():
+    update, fig, controls = s46.tradeoff_dashboard(pd_computed_torque, ARM)
     assert set(controls) == {"Qp", "Qv", "R"}
-    for params in ({}, {"R": 0.01}, {"R": 100.0}, {"Qv": 0.01}, {"Qp": 1e8, "R": 0.001}):
+    ax_poles, ax_e, ax_tau = fig.axes
+    for params in ({}, {"Qp": 1e6}, {"Qv": 0.01}, {"R": 0.01}, {"R": 100.0},
+                   {"Qp": 1e4, "Qv": 1e5, "R": 1e-3}):
         text, ms = timed(update, **params)
         print(f"tradeoff dashboard {params}: {ms:.1f} ms")
-        kp, kv = lq_gains(params.get("Qp", 1e4), params.get("Qv", 200.0), params.get("R", 1.0))
-        poles = fig.axes[0].get_lines()[0]
+        w = {"Qp": 1e4, "Qv": 200.0, "R": 1.0} | params
+        kp, kv = lq_gains(w["Qp"], w["Qv"], w["R"])
+        dt, _ = s46.rk4_step(kp, kv)
+        direct = ctlib.simulate(ARM, ctlib.controllers.computed_torque(ARM, kp, kv), REF,
+                                s46.TRADEOFF_T, dt=dt)
+        k = s46.plot_stride(direct.t.size)
+        for i in range(2):
+            np.testing.assert_allclose(ax_e.get_lines()[i].get_xdata(), direct.t[::k])
+            np.testing.assert_allclose(ax_e.get_lines()[i].get_ydata(), direct.e[::k, i], atol=1e-9)
+            np.testing.assert_allclose(ax_tau.get_lines()[i].get_ydata(), direct.tau[::k, i],
+                                       rtol=1e-9, atol=1e-6)
+        poles = ax_poles.get_lines()[0]
         got = np.sort_complex(np.asarray(poles.get_xdata()) + 1j * np.asarray(poles.get_ydata()))
         np.testing.assert_allclose(got, np.sort_complex(np.roots([1.0, kv, kp])), atol=1e-9)
-        assert f"Kp = {kp:.4g}" in text
+        assert f"Kp = {kp:.4g}" in text and "diverged" not in text and "too large" not in text
     text = update()
-    assert "Kp = 100, Kv = 20 (zeta = 1.000)" in text and "phase margin 76.3 deg" in text
-    e2 = fig.axes[1].get_lines()[1].get_ydata()
-    assert e2[0] == pytest.approx(0.1)                    # e_2(0) = 0.1 rad
+    assert "Kp = 100, Kv = 20 (ζ = 1.000)" in text and "phase margin 76.3 deg" in text
+    assert ax_e.get_lines()[1].get_ydata()[0] == pytest.approx(0.1)      # e_2(0) = 0.1 rad
 
 
-def test_robustness_dashboard():
-    update, fig, controls = s46.robustness_dashboard()
-    for params in ({}, {"law": "approximate_ct"}, {"payload": 0.0, "friction": 0.0},
-                   {"kp_hand": 100.0, "kv_hand": 20.0}, {"Qp": 1e6, "Qv": 500.0}):
+def test_tradeoff_dashboard_says_step_too_large(monkeypatch):
+    update, fig, _ = s46.tradeoff_dashboard(pd_computed_torque, ARM)
+    monkeypatch.setattr(s46, "MAX_STEPS", 3000)           # force dt = 1 ms
+    text = update(Qp=1e4, Qv=1e5, R=1e-3)
+    assert "step too large for these gains" in text
+    assert "too large" in fig.axes[1].get_title()
+
+
+def test_robustness_dashboard_plots_the_runs_of_each_slider_setting():
+    update, fig, controls = s46.robustness_dashboard(LAWS)
+    assert set(controls) == {"law", "payload", "friction", "kp_hand", "kv_hand", "Qp", "Qv"}
+    ax_e, ax_t = fig.axes
+    defaults = dict(law="PD-gravity", payload=1.0, friction=0.1, kp_hand=100.0, kv_hand=6.0,
+                    Qp=1e4, Qv=0.0)
+    for params in ({}, {"law": "approximate CT"}, {"payload": 0.0}, {"friction": 0.5},
+                   {"kp_hand": 400.0}, {"kv_hand": 20.0}, {"Qp": 1e6}, {"Qv": 500.0}):
         text, ms = timed(update, **params)
         print(f"robustness dashboard {params}: {ms:.1f} ms")
-    assert "not LQ-optimal for any weights: kv^2 = 36 < 2 kp = 200" in update()
-    assert "LQ-optimal for Qp = 1e+04, Qv = 200" in update(kp_hand=100.0, kv_hand=20.0)
-    update(payload=0.0, friction=0.0, law="approximate_ct")    # no mismatch: approximate CT is exact
-    e_lq = fig.axes[0].get_lines()[1].get_ydata()
-    assert e_lq[-1] < 1e-3 and e_lq[0] == pytest.approx(0.1)
+        w = defaults | params
+        plant = s46.mismatched_plant(w["payload"], w["friction"])
+        kp_lq, kv_lq = lq_gains(w["Qp"], w["Qv"], 1.0)
+        for j, (kp, kv) in enumerate(((w["kp_hand"], w["kv_hand"]), (kp_lq, kv_lq))):
+            if w["law"] == "PD-gravity":
+                ctl = ctlib.controllers.pd_gravity(ARM, kp, kv)
+            else:
+                ctl = ctlib.controllers.approximate_computed_torque(ARM, kp, kv)
+            direct = ctlib.simulate(plant, ctl, REF, s46.ROBUST_T)
+            np.testing.assert_allclose(ax_e.get_lines()[j].get_ydata(),
+                                       np.linalg.norm(direct.e, axis=1), atol=1e-9)
+            np.testing.assert_allclose(ax_t.get_lines()[j].get_ydata(),
+                                       np.linalg.norm(direct.tau, axis=1), rtol=1e-9, atol=1e-6)
+    assert "not LQ gains for any weights: kv^2 = 36 < 2 kp = 200" in update()
+    assert "LQ gains for some weights" in update(kp_hand=100.0, kv_hand=20.0)
+    assert "Qp =" not in update(kp_hand=625.0, kv_hand=50.0)     # no weights handed out (4.6-2a)
 
 
 # --- exercise checks -----------------------------------------------------------------------
@@ -169,9 +233,11 @@ def right_riccati(qp, qv, r):
 
 def test_check_4_6_1(capsys):
     assert not ctlib.exercises.check_4_6_1(None)
-    assert "not done yet" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "not done yet" in out and out.count("\n") == 1
     assert ctlib.exercises.check_4_6_1(right_riccati)
     capsys.readouterr()
+
     def other_root(qp, qv, r):                  # also solves (4.6.6), but P is indefinite
         p1, p2, p4 = right_riccati(qp, qv, r)
         return -p1, p2, -p4
@@ -183,15 +249,47 @@ def test_check_4_6_1(capsys):
     assert "raised ValueError" in capsys.readouterr().out
 
 
-def test_check_4_6_2(capsys):
-    good = {"inverse": (625.0**2, 1250.0, 1.0), "robust": ([1e6, 1e4], [0.0, 0.0], 1.0)}
-    assert ctlib.exercises.check_4_6_2(good)
-    capsys.readouterr()
-    assert not s46.check_4_6_2({"inverse": (625.0, 50.0, 1.0), "robust": (1e4, 200.0, 1.0)})
+def test_check_4_6_2a(capsys):
+    assert not ctlib.exercises.check_4_6_2a(None)
     out = capsys.readouterr().out
-    assert "invert (4.6.15)" in out and "weight the position error more" in out
-    assert not s46.check_4_6_2({"inverse": (625.0**2, 1250.0, 1.0), "robust": (1e8, 0.0, 1e-2)})
-    assert "raise R or lower Qp" in capsys.readouterr().out
-    assert not s46.check_4_6_2({"robust": None})
-    assert "keys" in capsys.readouterr().out
-    assert not s46.check_4_6_2(None)
+    assert "not done yet" in out and out.count("\n") == 1
+    assert ctlib.exercises.check_4_6_2a((625.0**2, 1250.0, 1.0))
+    assert ctlib.exercises.check_4_6_2a((2 * 625.0**2, 2500.0, 2.0))      # any R
+    capsys.readouterr()
+    assert not s46.check_4_6_2a((625.0, 50.0, 1.0))
+    out = capsys.readouterr().out
+    assert "invert" in out and "390625" not in out and "1250" not in out   # a hint, not the answer
+    assert not s46.check_4_6_2a((625.0**2, 0.0, 1.0))
+    out = capsys.readouterr().out
+    assert "✓ kp = 625" in out and "solve it for Qv" in out
+    assert not s46.check_4_6_2a((1.0, 1.0))
+    assert "three non-negative numbers" in capsys.readouterr().out
+
+
+SOLUTION_B = ([4.5e5, 1e5], [1350.0, 650.0], 1.0)
+
+
+def test_check_4_6_2b_accepts_per_joint_weights(capsys):
+    assert not ctlib.exercises.check_4_6_2b(None)
+    out = capsys.readouterr().out
+    assert "not done yet" in out and out.count("\n") == 1
+    assert ctlib.exercises.check_4_6_2b(SOLUTION_B, law=pd_gravity)
+    assert ctlib.exercises.check_4_6_2b(SOLUTION_B)                  # ctlib's own PD-gravity
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("wn", [10.0, 15.0, 20.0, 23.0, 24.0, 25.0, 30.0])
+def test_check_4_6_2b_rejects_raising_all_gains(wn, capsys):
+    for Qv in (0.0, 2 * wn**2, 10 * wn**2):                      # zeta = 0.71, 1 and more
+        assert not s46.check_4_6_2b((wn**4, Qv, 1.0), law=pd_gravity)
+    out = capsys.readouterr().out
+    assert "rad" in out and str(SOLUTION_B[0][0]) not in out
+
+
+def test_check_4_6_2b_hints(capsys):
+    assert not s46.check_4_6_2b(([1e6, 1e4], [0.0, 0.0], 1.0), law=pd_gravity)   # joint 2 left soft
+    assert "joint 2 is the worse one" in capsys.readouterr().out
+    assert not s46.check_4_6_2b((30.0**4, 1800.0, 1.0), law=pd_gravity)
+    assert "different weights" in capsys.readouterr().out
+    assert not s46.check_4_6_2b((np.array([[1e4, 1e3], [1e3, 1e4]]), 0.0, 1.0), law=pd_gravity)
+    assert "per-joint" in capsys.readouterr().out
