@@ -9,8 +9,7 @@ module holds
 
 * the double integrator and its controllability / observability matrices
   (4.6.7)-(4.6.8): :func:`double_integrator`, :func:`rank_tests`;
-* comparisons: :func:`lqr_gains` (python-control), :func:`matrix_closed_form`
-  (the matrix reading of (4.6.15)) and :func:`commute`;
+* the gains from python-control's ``lqr``: :func:`lqr_gains`;
 * the loop L(s) = K (sI - A)^-1 B and its margins (Theorem 4.6-1c):
   :func:`loop_transfer`, :func:`margins`, :func:`phase_margin_formula`,
   :func:`return_difference_min`, :func:`margin_figure`;
@@ -32,8 +31,8 @@ from .arms import two_link_planar
 from .exercises import Checklist
 from .simulate import simulate
 
-__all__ = ["double_integrator", "sqrt_psd", "rank_tests", "lqr_gains", "matrix_closed_form",
-           "commute", "loop_transfer", "margins", "phase_margin_formula", "return_difference_min",
+__all__ = ["double_integrator", "sqrt_psd", "rank_tests", "lqr_gains", "loop_transfer", "margins",
+           "phase_margin_formula", "return_difference_min",
            "margin_figure", "damping_ratio", "example_reference", "mismatched_plant",
            "gain_vector", "rk4_step", "plot_stride", "lq_family", "tradeoff_dashboard",
            "robustness_dashboard", "check_4_6_1", "check_4_6_2a", "check_4_6_2b"]
@@ -88,7 +87,7 @@ def rank_tests(Qp, Qv, n=None):
 
 
 # --------------------------------------------------------------------------
-# Gains: python-control and the matrix reading of (4.6.15)
+# Gains from python-control
 # --------------------------------------------------------------------------
 def lqr_gains(Qp, Qv, R):
     """(Kp, Kv) from ``control.lqr`` on the double integrator, as n x n matrices."""
@@ -101,28 +100,6 @@ def lqr_gains(Qp, Qv, R):
     K, _, _ = control.lqr(A, B, Q, R)
     K = np.asarray(K)
     return K[:, :n], K[:, n:]
-
-
-def matrix_closed_form(Qp, Qv, R):
-    """(4.6.15) read with matrix square roots: Kp = sqrt(Qp R^-1), Kv = sqrt(2 Kp + Qv R^-1).
-
-    Equal to the Riccati gains when R = rho I and Qp, Qv commute (e.g. both
-    diagonal, or Qv = q I); otherwise it is not the LQ gain (and may not even
-    be real).
-    """
-    from scipy.linalg import sqrtm
-
-    Qp, Qv, R = (np.atleast_2d(np.asarray(x, float)) for x in (Qp, Qv, R))
-    Ri = np.linalg.inv(R)
-    Kp = sqrtm(Qp @ Ri)
-    Kv = sqrtm(2 * Kp + Qv @ Ri)
-    return np.real_if_close(Kp), np.real_if_close(Kv)
-
-
-def commute(X, Y):
-    """Largest entry of X Y - Y X."""
-    X, Y = np.atleast_2d(X), np.atleast_2d(Y)
-    return float(np.abs(X @ Y - Y @ X).max())
 
 
 # --------------------------------------------------------------------------
@@ -231,11 +208,23 @@ def mismatched_plant(payload=1.0, friction=0.1):
 
 
 def gain_vector(kp, kv, n=2):
-    """The parameter vector p = [Kp (row by row), Kv (row by row)] of the notebook's laws.
+    """The parameter vector of the notebook's laws: p = [Kp row by row, Kv row by row].
 
-    ``kp``, ``kv``: a scalar (the same gain on every joint), per-joint gains
-    (a diagonal matrix) or full n x n matrices (coupled gains, e.g. from
-    :func:`ctlib.controllers.lq_gains_riccati`).
+    The laws compute the outer loop u = -Kp e - Kv e' (4.6.14) with gain
+    matrices, so one compiled law takes scalar, per-joint and coupled gains.
+
+    Parameters
+    ----------
+    kp, kv : float, array (n,) or array (n, n)
+        A scalar (the same gain on every joint), per-joint gains (a diagonal
+        matrix) or full matrices (coupled gains, e.g. from
+        :func:`ctlib.controllers.lq_gains_riccati`).
+    n : int
+        Number of joints.
+
+    Returns
+    -------
+    ndarray (2 n^2,)
     """
     def matrix(k, name):
         k = np.asarray(k, dtype=float)
@@ -256,11 +245,15 @@ MAX_STEPS = 60000                # finest trade-off grid: dt = 50 us (about 0.3 
 def rk4_step(kp, kv, t_final=TRADEOFF_T, dt_max=1e-3, max_steps=None):
     """A Runge-Kutta step for the error poles of s^2 + kv s + kp: |p| dt <= 1, dt <= dt_max.
 
+    The poles are those of the closed-loop error system (4.6.11) with
+    u = -kp e - kv e' (4.6.14).
+
     RK4 on e' = p e is stable only for |p| dt < 2.78 (real p), so a fixed step
     of 1 ms cannot follow poles faster than about 2800 1/s.  The step is the
     largest dt = t_final / N (N whole) with |p_fastest| dt <= 1, but not below
-    ``t_final / max_steps`` (default :data:`MAX_STEPS`).  Returns ``(dt, fine_enough)``; ``fine_enough``
-    is False when the cap stopped the step from reaching |p| dt <= 2.5.
+    ``t_final / max_steps`` (default :data:`MAX_STEPS`).  Returns
+    ``(dt, fine_enough)``; ``fine_enough`` is False when the cap stopped the
+    step from reaching |p| dt <= 2.5.
     """
     fastest = float(np.abs(np.roots([1.0, kv, kp])).max())
     n_steps = max(int(math.ceil(t_final / dt_max - 1e-9)), int(math.ceil(t_final * fastest)))

@@ -52,19 +52,14 @@ def test_closed_form_and_riccati_equal_control_lqr(Qp, Qv, R):
     np.testing.assert_allclose(np.diag(np.atleast_1d(kv)), Kv_l, atol=1e-9)
 
 
-def test_matrix_closed_form_holds_only_for_commuting_weights():
+def test_riccati_gains_of_coupled_weights_equal_control_lqr():
     Qp = np.array([[100.0, 30.0], [30.0, 50.0]])
-    for Qv, R, holds in [(10 * np.eye(2), np.eye(2), True), (np.zeros((2, 2)), 3 * np.eye(2), True),
-                         (np.diag([1.0, 40.0]), np.eye(2), False),
-                         (10 * np.eye(2), np.diag([1.0, 4.0]), False)]:
-        Kp_m, Kv_m = s46.matrix_closed_form(Qp, Qv, R)
+    for Qv, R in [(10 * np.eye(2), np.eye(2)), (np.diag([1.0, 40.0]), np.eye(2)),
+                  (10 * np.eye(2), np.diag([1.0, 4.0]))]:
         Kp_r, Kv_r = lq_gains_riccati(Qp, Qv, R)
         Kp_l, Kv_l = s46.lqr_gains(Qp, Qv, R)
         np.testing.assert_allclose(Kp_r, Kp_l, atol=1e-8)
         np.testing.assert_allclose(Kv_r, Kv_l, atol=1e-8)
-        gap = max(np.abs(Kp_m - Kp_r).max(), np.abs(Kv_m - Kv_r).max())
-        assert (gap < 1e-9) == holds
-    assert s46.commute(Qp, np.diag([1.0, 40.0])) == pytest.approx(1170.0)
 
 
 def test_margins_and_return_difference():
@@ -127,6 +122,15 @@ def test_notebook_laws_equal_the_builtin_ones():
 
 
 # --- the Runge-Kutta step of the trade-off runs --------------------------------------------
+
+def test_rk4_stability_limit_on_the_real_axis():
+    """The 2.78 of rk4_step: |R(z)| = 1 for R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 at z = -2.785."""
+    def R(z):
+        return 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+
+    assert abs(R(-2.78)) < 1 < abs(R(-2.79))
+    assert all(abs(R(-z)) < 1 for z in np.linspace(0.01, 2.78, 200))
+
 
 def test_rk4_step_follows_the_fastest_pole():
     assert s46.rk4_step(100.0, 20.0) == (1e-3, True)
