@@ -18,6 +18,7 @@ def test_docstring_examples(name):
 
 
 def test_the_examples_are_found():
-    found = {name: doctest.testmod(importlib.import_module(name), run=False).attempted
+    finder = doctest.DocTestFinder()
+    found = {name: sum(len(t.examples) for t in finder.find(importlib.import_module(name)))
              for name in ("ctlib.arms", "ctlib.controllers", "ctlib.cartesian")}
     assert all(k > 0 for k in found.values()), found
