@@ -1,30 +1,25 @@
-# ctlib/section44.py - Section 4.4: computed-torque control, every controller of Table 4.4.1
-"""Derivations, simulations, figures, dashboards and exercise checks of Section 4.4.
+# ctlib/section44.py - Section 4.4: set-ups, plants, figures, dashboards and checks
+"""The machinery of notebook ``4.4-computed-torque.ipynb`` that is not lesson content.
 
-The notebook ``4.4-computed-torque.ipynb`` calls this module; the pieces are
+The derivations of Section 4.4 and the control laws of Table 4.4.1 are written
+in the notebook itself; this module holds what they run on:
 
-* **derivations** (sympy): the inner loop (4.4.9) -> (4.4.10)
-  (:func:`derive_inner_loop`), the error bounds (4.4.30), (4.4.32)
-  (:func:`pd_error_bounds`), Routh arrays (4.4.42), (4.4.62)
-  (:func:`routh_array`), the approximate-CT error system (4.4.44)-(4.4.47)
-  (:func:`approximate_ct_error_terms`), the skew symmetry of M' - 2 V_m
-  (:func:`skew_symmetry`) and the classical loop transfer functions
-  (4.4.55), (4.4.60) (:func:`classical_transfer_functions`);
-* **predictions** checked against the simulator: the ripple of a held
-  reference (:func:`ripple_prediction`), the PD bias M^-1 tau_d / k_p
-  (:func:`pd_bias_prediction`), the linear error system driven by the
-  measured disturbance (:func:`linear_error_response`), the static offset of
-  classical PD (:func:`classical_static_offset`) and the Lyapunov function of
-  Theorem 4.4-1 (:func:`lyapunov_pd_gravity`);
-* **plants the compiled simulator does not have**: the arm with DC-motor
-  actuators of Problems 4.4-8..11 (:func:`simulate_motor_arm`) and the arm
-  driven through flexible shafts of Problem 4.4-12
-  (:func:`simulate_flexible_arm`), both small fixed-step RK4 loops in numpy;
-* **dashboards**: the Routh boundary of the PID outer loop
-  (:func:`routh_dashboard`) and the head-to-head comparison of Table 4.4.1
-  (:func:`head_to_head_dashboard`);
-* **checks** ``check_4_4_1`` ... ``check_4_4_13`` for Problems 4.4-1 to 4.4-13
-  (also reachable as ``ctlib.exercises.check_4_4_N``).
+* **set-up**: the arm and reference of Example 4.4-1 (:func:`example_arm`,
+  :func:`example_reference`), the Routh array (:func:`routh_array`), the polar
+  arm of Problem 4.4-13 (:func:`polar_arm_model`);
+* **measurements** along a run: the response of the linear error system
+  (4.4.15)/(4.4.38) (:func:`linear_error_response`), the static offset of
+  classical PD (:func:`classical_static_offset`), the energy the damping
+  dissipates (:func:`dissipated_energy`), torque statistics;
+* **plants** that are not a rigid arm: the arm with DC-motor actuators of
+  Problems 4.4-8..11 (:func:`simulate_motor_arm`) and the arm driven through
+  flexible shafts of Problem 4.4-12 (:func:`simulate_flexible_arm`), both run
+  by :func:`ctlib.simulate` on :func:`ctlib.arms.two_link_planar`;
+* **figures and dashboards**: :func:`figure_runs`, :func:`figure_example_441`,
+  :func:`routh_dashboard` and :func:`head_to_head_dashboard`, which run the
+  laws the notebook defines;
+* **checks** ``check_4_4_1`` ... ``check_4_4_13`` (also reachable as
+  ``ctlib.exercises.check_4_4_N``).
 
 Unless said otherwise the set-up is the book's Example 4.4-1: the two-link
 planar arm with m1 = m2 = 1 kg, a1 = a2 = 1 m, g = 9.8 m/s^2, the reference
@@ -39,27 +34,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import arms, controllers, paths, plots
+from .controllers import Controller
 from .exercises import Checklist
 from .simulate import simulate
 
 __all__ = [
     # set-up
-    "example_arm", "example_reference", "EXAMPLE_GAINS", "JOINT_COLORS",
-    # derivations
-    "derive_inner_loop", "pd_error_bounds", "routh_array", "routh_conditions",
-    "approximate_ct_error_terms", "verify_approximate_error_system", "skew_symmetry",
-    "pd_gravity_lyapunov_rate",
-    "classical_transfer_functions", "classical_tf", "polar_arm_model", "polar_error_dynamics",
-    # predictions
-    "ripple_prediction", "pd_bias_prediction", "linear_error_response",
-    "classical_static_offset", "lyapunov_pd_gravity", "dissipated_energy",
-    "desired_torque", "torque_stats", "mean_over_period",
+    "example_arm", "example_reference", "EXAMPLE_GAINS", "JOINT_COLORS", "routh_array",
+    "routh_conditions", "polar_arm_model",
+    # measurements
+    "linear_error_response", "classical_static_offset", "dissipated_energy", "torque_stats",
+    "mean_over_period",
     # plants of Problems 4.4-8..12
-    "Motor", "motor_torque_law", "simulate_motor_arm", "MotorArmResult", "gear_study", "gear_studies",
-    "Shaft", "simulate_flexible_arm", "flexible_joint_poles", "flexible_study",
+    "Motor", "simulate_motor_arm", "Shaft", "flexible_joint_poles", "simulate_flexible_arm",
     # figures and dashboards
     "figure_runs", "figure_example_441", "subplots", "routh_dashboard", "head_to_head_dashboard",
-    "HEAD_TO_HEAD", "head_to_head_run",
+    "head_to_head_run", "NO_LIMIT",
     # checks
     "check_4_4_1", "check_4_4_2", "check_4_4_3", "check_4_4_4", "check_4_4_5", "check_4_4_6",
     "check_4_4_7", "check_4_4_8", "check_4_4_9", "check_4_4_10", "check_4_4_11",
@@ -93,94 +83,14 @@ def example_reference():
     return _REFERENCE
 
 
-# ==========================================================================
-# Derivations (sympy)
-# ==========================================================================
 def _sympy():
     import sympy as sp
     return sp
 
 
-def derive_inner_loop(arm=None):
-    """Substitute the computed-torque law (4.4.9)/(4.4.14) into the arm (4.4.2).
-
-    With ``tau = M(q)(qdd_d + Kv e' + Kp e) + N(q, q')`` the plant
-    ``M q'' = tau - N - tau_d`` gives
-    ``M e'' = M qdd_d - M q'' = -M (Kv e' + Kp e) + tau_d``: the nonlinear
-    terms N cancel exactly, and multiplying by M^-1 leaves the decoupled
-    linear error system (4.4.10)/(4.4.15) ``e'' + Kv e' + Kp e = M^-1 tau_d``.
-
-    Returns
-    -------
-    dict
-        ``M``, ``N`` (closed forms of the arm), ``tau`` (the law),
-        ``M_edd`` (M e'' computed from the plant, expanded), ``residual`` =
-        ``M (e'' + Kv e' + Kp e) - tau_d`` expanded (a zero vector), and the
-        symbols used (``e, ed, qdd_d, tau_d, Kp, Kv``).
-    """
-    sp = _sympy()
-    arm = example_arm() if arm is None else arm
-    dyn = arm.symbolic
-    n = arm.n
-    M = dyn.closed_form("M")
-    N = (dyn.closed_form("C") * sp.Matrix(dyn.qd) + dyn.closed_form("G") + dyn.F)
-    qdd_d = sp.Matrix(sp.symbols(f"qdd_d1:{n + 1}", real=True))
-    e = sp.Matrix(sp.symbols(f"e1:{n + 1}", real=True))
-    ed = sp.Matrix(sp.symbols(f"ed1:{n + 1}", real=True))
-    tau_d = sp.Matrix(sp.symbols(f"tau_d1:{n + 1}", real=True))
-    kp = sp.symbols(f"k_p1:{n + 1}", positive=True)
-    kv = sp.symbols(f"k_v1:{n + 1}", positive=True)
-    Kp, Kv = sp.diag(*kp), sp.diag(*kv)
-    tau = M * (qdd_d + Kv * ed + Kp * e) + N                       # (4.4.14)
-    M_qdd = tau - N - tau_d                                         # plant (4.4.2): M q'' = ...
-    M_edd = (M * qdd_d - M_qdd).applyfunc(sp.expand)                # M e'' = M (qdd_d - q'')
-    residual = (M_edd + M * (Kv * ed + Kp * e) - tau_d).applyfunc(sp.expand)
-    return dict(M=M, N=N, tau=tau, M_edd=M_edd, residual=residual, e=e, ed=ed, qdd_d=qdd_d,
-                tau_d=tau_d, Kp=Kp, Kv=Kv)
-
-
-def _simp(x):
-    """Cheap simplification of rational expressions (trig functions kept as symbols)."""
-    sp = _sympy()
-    return sp.factor(sp.cancel(sp.together(x)))
-
-
-def pd_error_bounds():
-    """Suprema of |H(jw)| and |jw H(jw)| for H = 1/(s^2 + k_v s + k_p) (4.4.25)-(4.4.33).
-
-    ``|H(jw)|^2 = 1 / ((k_p - w^2)^2 + k_v^2 w^2)``.  At critical damping
-    (k_v = 2 sqrt(k_p), (4.4.22)) this is ``1/(k_p + w^2)^2``, largest at w = 0:
-    sup |H| = 1/k_p (4.4.30).  ``|jw H|^2 = 1/((k_p - w^2)^2 / w^2 + k_v^2)`` is
-    largest at w^2 = k_p for *any* damping: sup |jw H| = 1/k_v (4.4.32,
-    Problem 4.4-1).
-
-    Returns
-    -------
-    dict of sympy expressions: ``H2``, ``sH2`` (squared magnitudes),
-    ``H2_critical``, ``sup_H_critical``, ``w_peak_sH`` and ``sup_sH``, plus
-    ``sup_H_needs`` (the damping condition for the peak of |H| to sit at w = 0:
-    zeta >= 1/sqrt(2)) and the symbols ``w, kp, kv``.
-    """
-    sp = _sympy()
-    w, kp, kv = sp.symbols("omega k_p k_v", positive=True)
-    zeta = sp.Symbol("zeta", positive=True)
-    H2 = 1 / ((kp - w**2) ** 2 + kv**2 * w**2)
-    sH2 = sp.simplify(w**2 * H2)
-    H2c = sp.factor(H2.subs(kv, 2 * sp.sqrt(kp)))
-    # |H|^2 decreasing in w for critical damping: d/dw < 0 for w > 0
-    dH2c = sp.simplify(sp.diff(H2c, w))
-    sup_H = sp.sqrt(H2c.subs(w, 0))
-    crit = sp.solve(sp.diff(sH2, w), w)
-    w_peak = [c for c in crit if c.is_positive][0]
-    sup_sH = sp.simplify(sp.sqrt(sH2.subs(w, w_peak)))
-    # the peak of |H| leaves w = 0 when the w^2-coefficient of the denominator turns negative
-    den = sp.expand(((kp - w**2) ** 2 + kv**2 * w**2).subs({kp: 1, kv: 2 * zeta}))
-    coeff_w2 = sp.Poly(den, w).coeff_monomial(w**2)
-    needs = sp.solve(sp.Ge(coeff_w2, 0), zeta)
-    return dict(H2=H2, sH2=sH2, H2_critical=H2c, dH2_critical=dH2c, sup_H_critical=sup_H,
-                w_peak_sH=w_peak, sup_sH=sup_sH, sup_H_needs=needs, w=w, kp=kp, kv=kv, zeta=zeta)
-
-
+# ==========================================================================
+# Set-up helpers
+# ==========================================================================
 def routh_array(coeffs):
     """Routh array of a polynomial given by its coefficients, highest power first.
 
@@ -206,139 +116,6 @@ def routh_array(coeffs):
 def routh_conditions(coeffs):
     """First column of the Routh array (all positive <=> stable, for a positive leading coefficient)."""
     return [row[0] for row in routh_array(coeffs)]
-
-
-def approximate_ct_error_terms(M, N, M_hat, N_hat, qdd_d, tau_d=None):
-    """Mismatch terms of approximate computed torque (4.4.45)-(4.4.47).
-
-    ``Delta = I - M^-1 M_hat``, ``delta = M^-1 (N - N_hat)`` and
-    ``d = M^-1 tau_d + Delta qdd_d + delta``, so that the error obeys
-    ``e'' = u - Delta u + d`` (4.4.44).  Arguments are sympy matrices.
-
-    Returns
-    -------
-    (Delta, delta, d) : sympy matrices, entries simplified
-    """
-    sp = _sympy()
-    n = M.shape[0]
-    Minv = M.inv()
-    Delta = (sp.eye(n) - Minv * M_hat).applyfunc(_simp)
-    delta = (Minv * (N - N_hat)).applyfunc(_simp)
-    tau_d = sp.zeros(n, 1) if tau_d is None else tau_d
-    d = (Minv * tau_d + Delta * qdd_d + delta).applyfunc(_simp)
-    return Delta, delta, d
-
-
-def verify_approximate_error_system(n=2):
-    """Check (4.4.44) for general symbolic n x n matrices (a sympy identity).
-
-    Builds a symmetric M, any M_hat, vectors N, N_hat, tau_d, qdd_d and u,
-    applies ``tau = M_hat (qdd_d - u) + N_hat`` (4.4.43) to
-    ``M q'' + N + tau_d = tau`` and returns ``e'' - (u - Delta u + d)``,
-    simplified: a zero vector.
-    """
-    sp = _sympy()
-    M = sp.Matrix(n, n, lambda i, j: sp.Symbol(f"m{min(i, j) + 1}{max(i, j) + 1}"))
-    Mh = sp.Matrix(n, n, lambda i, j: sp.Symbol(f"mhat{i + 1}{j + 1}"))
-    vec = lambda name: sp.Matrix(sp.symbols(f"{name}1:{n + 1}"))  # noqa: E731
-    N, Nh, tau_d, qdd_d, u = vec("N"), vec("Nhat"), vec("tau_d"), vec("qdd_d"), vec("u")
-    tau = Mh * (qdd_d - u) + Nh
-    qdd = M.LUsolve(tau - N - tau_d)
-    edd = qdd_d - qdd
-    Delta, _, d = approximate_ct_error_terms(M, N, Mh, Nh, qdd_d, tau_d)
-    return (edd - (u - Delta * u + d)).applyfunc(_simp)
-
-
-def skew_symmetry(arm=None):
-    """``S = M'(q) - 2 V_m(q, q')`` and whether it is skew symmetric (Table 3.3.1, prop. 2).
-
-    ``M' = sum_i dM/dq_i q'_i``; V_m is the arm's Christoffel matrix
-    (``arm.symbolic.closed_form("C")``).  Returns ``(S, S + S^T simplified,
-    is_skew)``.
-    """
-    sp = _sympy()
-    arm = example_arm() if arm is None else arm
-    dyn = arm.symbolic
-    M = dyn.closed_form("M")
-    C = dyn.closed_form("C")
-    Mdot = sum((M.diff(qi) * qdi for qi, qdi in zip(dyn.q, dyn.qd)), sp.zeros(*M.shape))
-    S = (Mdot - 2 * C).applyfunc(lambda x: sp.factor(sp.simplify(x)))
-    sym = (S + S.T).applyfunc(sp.simplify)
-    return S, sym, all(x == 0 for x in sym)
-
-
-def pd_gravity_lyapunov_rate(arm=None):
-    """dV/dt along PD-gravity set-point control, Theorem 4.4-1 eqs. (3)-(6), with sympy.
-
-    ``V = 1/2 (q'^T M q' + e^T K_p e)`` with e = q_d - q constant q_d, so
-    e' = -q'.  Along the closed loop (2), ``M q'' = -V_m q' - K_v q' + K_p e``:
-    ``dV/dt = q'^T (M q'') + 1/2 q'^T M' q' - q'^T K_p e
-    = q'^T (M'/2 - V_m) q' - q'^T K_v q'``, and skew symmetry removes the
-    first term.  Returns ``(Vdot, Vdot + q'^T K_v q')``; the second is zero.
-    """
-    sp = _sympy()
-    arm = example_arm() if arm is None else arm
-    dyn = arm.symbolic
-    n = arm.n
-    M, Vm = dyn.closed_form("M"), dyn.closed_form("C")
-    qd = sp.Matrix(dyn.qd)
-    e = sp.Matrix(sp.symbols(f"e1:{n + 1}", real=True))
-    Kp = sp.diag(*sp.symbols(f"k_p1:{n + 1}", positive=True))
-    Kv = sp.diag(*sp.symbols(f"k_v1:{n + 1}", positive=True))
-    Mdot = sum((M.diff(qi) * qdi for qi, qdi in zip(dyn.q, dyn.qd)), sp.zeros(n, n))
-    M_qdd = -Vm * qd - Kv * qd + Kp * e                              # closed loop (2)
-    Vdot = (qd.T * M_qdd + qd.T * Mdot * qd / 2 - qd.T * Kp * e)[0, 0]
-    Vdot = sp.expand(Vdot)                     # skew symmetry: cancels term by term
-    return Vdot, sp.expand(Vdot + (qd.T * Kv * qd)[0, 0])
-
-
-def classical_transfer_functions(integral=False, derivative_on="measurement"):
-    """Closed-loop transfer functions of independent joint control (4.4.55), (4.4.60).
-
-    Solves the loop equations of Figures 4.4.11/4.4.12 with sympy (the
-    algebra that Mason's rule packages): motor ``(J s^2 + B s) theta = u - r d``
-    (4.4.53) and ``u = k_p E + k_i E / s - k_v s theta`` (derivative on the
-    measurement, the book's figure) or ``... + k_v s E`` (derivative on the
-    error), ``E = theta_d - theta``.
-
-    Returns
-    -------
-    dict of sympy expressions ``T_ref`` (theta / theta_d), ``T_dist``
-    (theta / d), ``Delta`` (characteristic polynomial, numerator of
-    1 + loop gain) and the symbols ``s, J, B, kp, kv, ki, r``.
-    """
-    sp = _sympy()
-    s, J, B = sp.symbols("s J B", positive=True)
-    kp, kv, ki, r = sp.symbols("k_p k_v k_i r", positive=True)
-    theta, theta_d, d = sp.symbols("theta theta_d d")
-    E = theta_d - theta
-    u = kp * E + (ki * E / s if integral else 0)
-    u += -kv * s * theta if derivative_on == "measurement" else kv * s * E
-    sol = sp.solve(sp.Eq((J * s**2 + B * s) * theta, u - r * d), theta)[0]
-    T_ref = sp.factor(sp.simplify(sol.diff(theta_d)))
-    T_dist = sp.factor(sp.simplify(sol.diff(d)))
-    Delta = sp.expand(sp.denom(sp.together(T_ref)))
-    lead = sp.Poly(Delta, s).LC()
-    Delta = sp.expand(Delta * J / lead)                      # normalise to leading coefficient J
-    return dict(T_ref=T_ref, T_dist=T_dist, Delta=Delta, s=s, J=J, B=B, kp=kp, kv=kv, ki=ki, r=r)
-
-
-def classical_tf(J, B, kp, kv, ki=0.0, r=1.0):
-    """python-control closed loops of Figures 4.4.11/4.4.12 built from blocks.
-
-    Plant ``P = 1/(J s^2 + B s)``; velocity feedback ``k_v s`` around it, then
-    the PI (or P) compensator on the error.  Returns ``(T_ref, T_dist)``:
-    theta/theta_d and theta/d as :class:`control.TransferFunction`.
-    """
-    import control
-
-    s = control.tf("s")
-    P = 1 / (J * s**2 + B * s)
-    inner = control.feedback(P, kv * s)                       # velocity loop
-    Cc = kp + ki / s if ki else control.tf([kp], [1])
-    T_ref = control.minreal(control.feedback(Cc * inner, 1), verbose=False)
-    T_dist = control.minreal(-r * control.feedback(inner, Cc), verbose=False)
-    return T_ref, T_dist
 
 
 _POLAR = {}
@@ -370,63 +147,9 @@ def polar_arm_model():
     return dict(_POLAR["model"])
 
 
-def polar_error_dynamics(case):
-    """(Delta, d) of the error system (4.4.44) for the polar arm, Problem 4.4-13.
-
-    ``case``: ``"a"`` friction left out of the CT law; ``"b"`` payload
-    estimate ``m2_hat`` instead of m2; ``"c"`` PD-gravity
-    (M_hat = I, N_hat = G - qdd_d); ``"d"`` classical PD
-    (M_hat = I, N_hat = -qdd_d).  The disturbance tau_d is taken as zero.
-    """
-    if ("case", case) in _POLAR:
-        return _POLAR[("case", case)]
-    sp = _sympy()
-    pm = polar_arm_model()
-    M, N, G, F, V = pm["M"], pm["N"], pm["G"], pm["F"], pm["V"]
-    qdd_d = pm["qdd_d"]
-    if case == "a":
-        M_hat, N_hat = M, V + G
-    elif case == "b":
-        sub = {pm["m2"]: pm["m2_hat"]}
-        M_hat, N_hat = M.subs(sub), (V + G + F).subs(sub)
-    elif case == "c":
-        M_hat, N_hat = sp.eye(2), G - qdd_d
-    elif case == "d":
-        M_hat, N_hat = sp.eye(2), -qdd_d
-    else:
-        raise ValueError(f"case must be 'a', 'b', 'c' or 'd', not {case!r}")
-    Delta, _, d = approximate_ct_error_terms(M, N, M_hat, N_hat, qdd_d)
-    _POLAR[("case", case)] = (Delta, d)
-    return Delta, d
-
-
 # ==========================================================================
-# Predictions checked against simulations
+# Measurements along a run
 # ==========================================================================
-def ripple_prediction(result):
-    """Error caused by holding the reference over each RK4 step: ``e ~ (T_R / 2) q'_d(t)``.
-
-    With ``hold_reference=True`` the controller sees, during the step from
-    t_k to t_k + T_R, the reference of t_k: a zero-order hold of the whole
-    triple (q_d, q'_d, q''_d).  At frequencies well below 1/T_R a zero-order
-    hold is a delay of T_R / 2, so the arm follows q_d(t - T_R/2) and the
-    error is ``q_d(t) - q_d(t - T_R/2) ~ (T_R/2) q'_d(t)``; its largest value
-    is ``(T_R / 2) max |q'_d|``.
-    """
-    return 0.5 * result.dt * result.qd_desired
-
-
-def pd_bias_prediction(arm, result, tau_d, kp):
-    """Quasi-static PD computed-torque error ``e ~ M(q)^-1 tau_d / k_p`` along a run (4.4.15).
-
-    From ``e'' + K_v e' + K_p e = M^-1 tau_d`` with a slowly varying right-hand side.
-    Returns an array (K, n) evaluated at the run's joint angles.
-    """
-    tau_d = np.broadcast_to(np.asarray(tau_d, float), (arm.n,))
-    w = np.linalg.solve(arm.M(result.q), np.broadcast_to(tau_d, result.q.shape)[..., None])[..., 0]
-    return w / np.asarray(kp, float)
-
-
 def linear_error_response(arm, result, tau_d, kp, kv, ki=0.0):
     """Response of the linear error system (4.4.15)/(4.4.38) to the measured w = M(q(t))^-1 tau_d.
 
@@ -467,13 +190,6 @@ def classical_static_offset(arm, kp, q_d=(0.0, 0.0), iterations=50):
     return e
 
 
-def lyapunov_pd_gravity(arm, result, kp):
-    """V(t) = 1/2 (q'^T M(q) q' + e^T K_p e), the Lyapunov function of Theorem 4.4-1, eq. (3)."""
-    kp = np.broadcast_to(np.asarray(kp, float), (arm.n,))
-    kinetic = arm.kinetic_energy(result.q, result.qd)
-    return kinetic + 0.5 * np.sum(kp * result.e**2, axis=-1)
-
-
 def dissipated_energy(result, kv):
     """Integral of q'^T K_v q' dt from 0 to t: V(0) - V(t) by eq. (6).
 
@@ -489,11 +205,6 @@ def dissipated_energy(result, kv):
     return trap - h**2 / 12 * (slope - slope[0])
 
 
-def desired_torque(arm, result):
-    """Inverse-dynamics torque along the reference, M(q_d) q''_d + N(q_d, q'_d) (4.4.9 with e = 0)."""
-    return arm.inverse_dynamics(result.q_desired, result.qd_desired, result.qdd_desired)
-
-
 def torque_stats(result, after=2.0):
     """(peak |tau| over the whole run, peak for t >= after, RMS for t >= after), per joint."""
     sel = result.t >= after
@@ -506,113 +217,6 @@ def mean_over_period(result, period=2.0, what="e"):
     """Mean of ``result.<what>`` over the last full period of the reference (the DC value)."""
     sel = result.t >= result.t[-1] - period
     return getattr(result, what)[sel][:-1].mean(axis=0)
-
-
-# ==========================================================================
-# Fast numpy dynamics (for the small RK4 plants below)
-# ==========================================================================
-_NUMPY_DYN = {}
-
-
-def _numpy_dynamics(arm):
-    """``(M(Q), N(Q, QD))`` as numpy functions on batches (B, n), from the sympy closed forms.
-
-    Much faster than calling the compiled arm point by point inside a Python
-    loop; the entries are lambdified once per arm and parameter set.
-    """
-    key = (id(arm._module), tuple(arm.p))
-    if key in _NUMPY_DYN:
-        return _NUMPY_DYN[key]
-    if arm.name == "two-link planar elbow arm":
-        _NUMPY_DYN[key] = _two_link_numpy(arm.values)
-        return _NUMPY_DYN[key]
-    sp = _sympy()
-    dyn = arm.symbolic
-    values = {p: arm.values[p.name] for p in dyn.params}
-    M = dyn.closed_form("M").subs(values)
-    N = (dyn.closed_form("C") * sp.Matrix(dyn.qd) + dyn.closed_form("G") + dyn.F).subs(values)
-    args = list(dyn.q) + list(dyn.qd)
-    fM = sp.lambdify(list(dyn.q), list(M), "numpy")
-    fN = sp.lambdify(args, list(N), "numpy")
-    n = arm.n
-
-    def stack(entries, shape, batch):
-        out = np.empty((batch, len(entries)))
-        for k, x in enumerate(entries):
-            out[:, k] = x                      # constants broadcast along the batch
-        return out.reshape((batch,) + shape)
-
-    def M_fn(Q):
-        return stack(fM(*Q.T), (n, n), Q.shape[0])
-
-    def N_fn(Q, QD):
-        return stack(fN(*Q.T, *QD.T), (n,), Q.shape[0])
-
-    _NUMPY_DYN[key] = (M_fn, N_fn)
-    return M_fn, N_fn
-
-
-def _two_link_numpy(p):
-    """M and N of the two-link planar arm written out (Example 4.4-1, eq. (1), with
-    sin(theta_2) for the misprinted sin(theta_2_dot)); the tests compare them
-    with the arm's derived dynamics."""
-    m1, m2, a1, a2, g = (p[k] for k in ("m1", "m2", "a1", "a2", "g"))
-    fv = np.array([p["fv1"], p["fv2"]])
-    fd = np.array([p["fd1"], p["fd2"]])
-
-    def M_fn(Q):
-        c2 = np.cos(Q[:, 1])
-        out = np.empty((Q.shape[0], 2, 2))
-        out[:, 0, 0] = (m1 + m2) * a1**2 + m2 * a2**2 + 2 * m2 * a1 * a2 * c2
-        out[:, 0, 1] = out[:, 1, 0] = m2 * a2**2 + m2 * a1 * a2 * c2
-        out[:, 1, 1] = m2 * a2**2
-        return out
-
-    def N_fn(Q, QD):
-        s2, c1, c12 = np.sin(Q[:, 1]), np.cos(Q[:, 0]), np.cos(Q[:, 0] + Q[:, 1])
-        h = m2 * a1 * a2 * s2
-        out = np.empty((Q.shape[0], 2))
-        out[:, 0] = (-h * (2 * QD[:, 0] * QD[:, 1] + QD[:, 1] ** 2)
-                     + (m1 + m2) * g * a1 * c1 + m2 * g * a2 * c12)
-        out[:, 1] = h * QD[:, 0] ** 2 + m2 * g * a2 * c12
-        if np.any(fv) or np.any(fd):
-            out += fv * QD + fd * np.sign(QD)
-        return out
-
-    return M_fn, N_fn
-
-
-def _solve(A, b):
-    """Batched solve of A x = b, A (B, n, n), b (B, n); explicit for n = 2."""
-    if A.shape[-1] == 2:
-        det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
-        out = np.empty_like(b)
-        out[:, 0] = (A[:, 1, 1] * b[:, 0] - A[:, 0, 1] * b[:, 1]) / det
-        out[:, 1] = (A[:, 0, 0] * b[:, 1] - A[:, 1, 0] * b[:, 0]) / det
-        return out
-    return np.linalg.solve(A, b[..., None])[..., 0]
-
-
-def _reference_half_grid(reference, n_steps, dt, n):
-    t_half = np.arange(2 * n_steps + 1) * (dt / 2)
-    q, qd, qdd = reference(t_half)
-    return [np.asarray(x, float).reshape(t_half.size, n) for x in (q, qd, qdd)]
-
-
-def _rk4(rhs, y0, n_steps, dt, bound=1e6):
-    """Fixed-step RK4 of y' = rhs(j, y) with j the half-step index; returns (Y, status, last)."""
-    Y = np.full((n_steps + 1,) + y0.shape, np.nan)
-    Y[0] = y = y0
-    for i in range(n_steps):
-        k1 = rhs(2 * i, y)
-        k2 = rhs(2 * i + 1, y + 0.5 * dt * k1)
-        k3 = rhs(2 * i + 1, y + 0.5 * dt * k2)
-        k4 = rhs(2 * i + 2, y + dt * k3)
-        y = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not np.all(np.isfinite(y)) or np.max(np.abs(y)) > bound:
-            return Y, f"diverged at t = {(i + 1) * dt:.4g} s", i
-        Y[i + 1] = y
-    return Y, "ok", n_steps
 
 
 # ==========================================================================
@@ -654,141 +258,94 @@ class Motor:
         return self.B / np.asarray(r, float) ** 2
 
 
-MOTOR_LAWS = ("exact", "arm only", "motor only", "classical")
 
+def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=5e-3, motor=None, x0=None):
+    """The arm of Example 4.4-1 driven by DC motors through gears of ratio ``r`` (Problem 4.4-8).
 
-def motor_torque_law(kind, kp, kv, ki=0.0):
-    """A controller for the arm with motors, as ``law(q, qd, eps, ref, M, N, Jr, Br) -> tau_cmd``.
+    Joint i obeys ``J_m q_M'' + B q_M' + r tau = K_M v`` with ``q = r q_M``;
+    eliminating the link torque tau gives, in joint coordinates,
+    ``(M(q) + J_m/r^2 I) q'' + (B/r^2) q' + N(q, q') = (K_M/r) v``.
 
-    The voltage is ``v = (r / K_M) tau_cmd`` (the static motor gain, so the
-    controller speaks in joint torques); with ``a = qdd_d + k_v e' + k_p e``:
-
-    ``"exact"`` (4.4-8)      ``tau_cmd = (M + J_m/r^2) a + (B/r^2) q' + N``: exact CT of arm plus motors;
-    ``"arm only"`` (4.4-9)   ``tau_cmd = M a + N``: CT designed on the arm, motors neglected;
-    ``"motor only"`` (4.4-10) ``tau_cmd = (J_m/r^2) a + (B/r^2) q'``: CT designed on the motors only;
-    ``"classical"`` (4.4-11) independent joint PID designed on the motor model
-    (4.4.53) alone, ``J = J_m/r^2``, ``B = B/r^2``: ``tau_cmd = (J k_v - B) e'
-    + J k_p e + J k_i eps``, which gives each motor the characteristic
-    polynomial ``J (s^3 + k_v s^2 + k_p s + k_i)`` of (4.4.61).
-    """
-    if kind not in MOTOR_LAWS:
-        raise ValueError(f"kind must be one of {MOTOR_LAWS}, not {kind!r}")
-
-    def law(q, qd, eps, ref, M, N, Jr, Br):
-        q_d, qd_d, qdd_d = ref
-        e, ed = q_d - q, qd_d - qd
-        if kind == "classical":                  # gains placed on the motor model (4.4.53)
-            return (Jr[:, None] * kv - Br[:, None]) * ed + Jr[:, None] * (kp * e + ki * eps)
-        a = qdd_d + kv * ed + kp * e
-        if kind == "arm only":
-            return np.einsum("bij,bj->bi", M, a) + N
-        if kind == "motor only":
-            return Jr[:, None] * a + Br[:, None] * qd
-        return np.einsum("bij,bj->bi", M, a) + Jr[:, None] * a + Br[:, None] * qd + N
-
-    law.kind = kind
-    return law
-
-
-@dataclass
-class MotorArmResult:
-    """Result of :func:`simulate_motor_arm`; arrays have time first, then the batch of gear ratios.
-
-    ``t`` (K,), ``r`` (B,), ``q, qd, e`` (K, B, n), ``v`` (K, B, n) armature
-    voltages in V, ``status``.
-    """
-
-    t: np.ndarray
-    r: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    e: np.ndarray
-    v: np.ndarray
-    status: str
-
-    def max_error(self, after=0.0):
-        """Largest |e| over joints for t >= after, one value per gear ratio (rad)."""
-        sel = self.t >= after
-        return np.nanmax(np.abs(self.e[sel]), axis=(0, 2))
-
-    def peak_voltage(self):
-        return np.nanmax(np.abs(self.v), axis=(0, 2))
-
-
-def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=5e-3, arm=None, motor=None, reference=None,
-                       x0=None, voltage=False):
-    """Two-link arm plus DC motors under ``law``, for one or several gear ratios r (RK4).
-
-    Joint i obeys the motor equation ``J_m q_M'' + B q_M' + r tau = K_M v``
-    with ``q = r q_M``, so, in joint coordinates,
-    ``(M(q) + J_m/r^2) q'' + (B/r^2) q' + N(q, q') = (K_M / r) v``.
+    :func:`ctlib.simulate` runs the rigid arm ``M q'' + N = tau``; the motors
+    are put in front of it.  With ``j = J_m/r^2`` and ``b = B/r^2`` the torque
+    the motors deliver to the links is
+    ``tau = M (M + j I)^-1 ((K_M/r) v - b q') + j (M + j I)^-1 N``,
+    which turns the arm's equation into the one above.
 
     Parameters
     ----------
     law : callable
-        From :func:`motor_torque_law` (gives tau_cmd; v = (r/K_M) tau_cmd),
-        or, with ``voltage=True``, a student's ``law(q, qd, q_d, qd_d, qdd_d) -> v``
-        for a single gear ratio (arrays of shape (n,)).
-    r : float or array (B,)
-        Gear ratio(s); an array runs the cases side by side (a batch).
+        ``v = law(q, qd, eps, q_d, qd_d, qdd_d, r)``: the armature voltages
+        (V, shape (2,)); ``eps`` is the integral of the joint error q_d - q
+        (for a PID law).  Plain numpy; it runs as Python (``jit=False``).
+    r : float
+        Gear ratio, 0 < r <= 1.
     t_final, dt : float
-        Run length and RK4 step (s).  ``dt = 5 ms`` is ample for the gains used
-        (the largest errors change by less than 1e-4 relative at dt = 1 ms).
-    x0 : array (2n,) or None
+        Run length and Runge-Kutta step (s); 5 ms is ample for k_p = 100,
+        k_v = 20 (the largest errors change by under 1e-4 relative at 1 ms).
+    x0 : array (4,) or None
         Initial [q, q'] (default zero, as in Example 4.4-1).
+
+    Returns
+    -------
+    ctlib.SimulationResult
+        ``tau`` holds the torques the motors deliver to the links.
     """
-    arm = example_arm() if arm is None else arm
     motor = Motor() if motor is None else motor
-    reference = example_reference() if reference is None else reference
-    r = np.atleast_1d(np.asarray(r, float))
-    if np.any(r <= 0) or np.any(r > 1):
-        raise ValueError(f"gear ratios must be in (0, 1], got {r}")
-    n, B = arm.n, r.size
-    n_steps = int(round(t_final / dt))
-    Mf, Nf = _numpy_dynamics(arm)
-    Jr, Br = motor.joint_inertia(r), motor.joint_damping(r)
-    refs = _reference_half_grid(reference, n_steps, dt, n)
-    x0 = np.zeros(2 * n) if x0 is None else np.asarray(x0, float)
-    y0 = np.tile(np.concatenate([x0, np.zeros(n)]), (B, 1))
-    if voltage and B != 1:
-        raise ValueError("a voltage law (voltage=True) runs one gear ratio at a time")
+    r = float(r)
+    if not 0.0 < r <= 1.0:
+        raise ValueError(f"the gear ratio must be in (0, 1], got {r}")
+    arm = example_arm()
+    M, N = arm.jit.M, arm.jit.N
+    j, b, gain = motor.joint_inertia(r), motor.joint_damping(r), motor.K_M / r
+    eye = np.eye(arm.n)
 
-    def command(j, y, refs_j):
-        q, qd, eps = y[:, :n], y[:, n:2 * n], y[:, 2 * n:]
-        M, N = Mf(q), Nf(q, qd)
-        if voltage:
-            v = np.asarray(law(q[0], qd[0], *(x[0] for x in refs_j)), float)
-            return q, qd, M, N, (motor.K_M / r[:, None]) * np.broadcast_to(v, (B, n))
-        return q, qd, M, N, law(q, qd, eps, refs_j, M, N, Jr, Br)
+    def motors_and_law(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
+        deps[:] = q_d - q
+        v = np.asarray(law(q, qd, eps.copy(), q_d, qd_d, qdd_d, r), dtype=float)
+        Mq = M(q)
+        A = Mq + j * eye
+        return Mq @ np.linalg.solve(A, gain * v - b * qd) + j * np.linalg.solve(A, N(q, qd))
 
-    eye = np.eye(n)
+    motors_and_law.__name__ = getattr(law, "__name__", "law") + " with motors"
+    return simulate(arm, Controller(motors_and_law, [], state=arm.n), example_reference(),
+                    t_final, dt=dt, x0=x0, jit=False)
 
-    def rhs(j, y):
-        refs_j = tuple(x[j][None, :] for x in refs)
-        q, qd, M, N, tau = command(j, y, refs_j)
-        A = M + Jr[:, None, None] * eye
-        qdd = _solve(A, tau - Br[:, None] * qd - N)
-        return np.concatenate([qd, qdd, refs_j[0] - q], axis=1)
 
-    Y, status, last = _rk4(rhs, y0, n_steps, dt)
-    t = np.arange(n_steps + 1) * dt
-    K = last + 1
-    grid = tuple(x[0:2 * K:2] for x in refs)                       # (K, n) on the output grid
-    if voltage:
-        tau = np.stack([command(2 * k, Y[k], tuple(x[k][None, :] for x in grid))[4]
-                        for k in range(K)])
-    else:                                                           # the law is vectorised: one call
-        flat = Y[:K].reshape(K * B, 3 * n)
-        Jrep, Brep = np.tile(Jr, K), np.tile(Br, K)
-        refs_flat = tuple(np.repeat(x, B, axis=0) for x in grid)
-        q_, qd_ = flat[:, :n], flat[:, n:2 * n]
-        tau = law(q_, qd_, flat[:, 2 * n:], refs_flat, Mf(q_), Nf(q_, qd_), Jrep, Brep)
-        tau = tau.reshape(K, B, n)
-    V = np.full((n_steps + 1, B, n), np.nan)
-    V[:K] = tau * (r[:, None] / motor.K_M)
-    q, qd = Y[..., :n], Y[..., n:2 * n]
-    e = refs[0][0::2][:, None, :] - q
-    return MotorArmResult(t=t, r=r, q=q, qd=qd, e=e, v=V, status=status)
+def _motor_voltage(kind, q, qd, eps, q_d, qd_d, qdd_d, r, kp=100.0, kv=20.0, ki=0.0, motor=None):
+    """Reference laws of Problems 4.4-8..11, in volts (used by the checks)."""
+    motor = Motor() if motor is None else motor
+    arm = example_arm()
+    j, b = motor.joint_inertia(r), motor.joint_damping(r)
+    e, ed = q_d - q, qd_d - qd
+    a = qdd_d + kv * ed + kp * e
+    if kind == "exact":                                        # 4.4-8: arm plus motors
+        tau = arm.jit.M(q) @ a + j * a + b * qd + arm.jit.N(q, qd)
+    elif kind == "arm only":                                   # 4.4-9
+        tau = arm.jit.M(q) @ a + arm.jit.N(q, qd)
+    elif kind == "motor only":                                 # 4.4-10
+        tau = j * a + b * qd
+    elif kind == "classical":                                  # 4.4-11: J (s^3 + kv s^2 + kp s + ki)
+        tau = (j * kv - b) * ed + j * (kp * e + ki * eps)
+    else:
+        raise ValueError(kind)
+    return (r / motor.K_M) * tau
+
+
+_GEAR_CACHE = {}
+
+
+def _motor_errors(kind, ratios, ki=0.0):
+    """max |e| for 1 <= t <= 2 s under the reference law ``kind``, per gear ratio (cached)."""
+    out = {}
+    for r in ratios:
+        key = (kind, float(r), float(ki))
+        if key not in _GEAR_CACHE:
+            def law(q, qd, eps, q_d, qd_d, qdd_d, r_):
+                return _motor_voltage(kind, q, qd, eps, q_d, qd_d, qdd_d, r_, ki=ki)
+            _GEAR_CACHE[key] = float(simulate_motor_arm(law, r).max_error(1.0))
+        out[float(r)] = _GEAR_CACHE[key]
+    return out
 
 
 # ==========================================================================
@@ -838,52 +395,60 @@ def flexible_joint_poles(k, J_link, kp=100.0, kv=20.0, sensor="motor", shaft=Non
     return np.linalg.eigvals(A)
 
 
+
+_FLEX_LAW = {}
+
+
+def _flexible_law():
+    """The shafts, the motors and the rigid CT law as one law with state z = (theta_m, theta_m')."""
+    if "law" in _FLEX_LAW:
+        return _FLEX_LAW["law"]
+    arm = example_arm()
+    M, N = arm.jit.M, arm.jit.N
+
+    def rigid_ct_through_shafts(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):
+        kp, kv, k, b, jm, link = p[0], p[1], p[2], p[3], p[4], p[5]
+        n = q.shape[0]
+        th, thd = z[:n], z[n:]
+        x = th + link * (q - th)                 # what the controller measures
+        xd = thd + link * (qd - thd)
+        a = qdd_d + kv * (qd_d - xd) + kp * (q_d - x)
+        u = M(x) @ a + jm * a + N(x, xd)          # rigid CT of arm plus motor inertia
+        coupling = k * (th - q) + b * (thd - qd)  # what the shafts pass to the links
+        dz[:n] = thd
+        dz[n:] = (u - coupling) / jm
+        return coupling
+
+    _FLEX_LAW["law"] = rigid_ct_through_shafts
+    return rigid_ct_through_shafts
+
+
 def simulate_flexible_arm(stiffness, kp=100.0, kv=20.0, t_final=1.5, dt=2e-3, shaft=None,
-                          arm=None, reference=None, sensor="motor", return_states=False):
+                          sensor="motor"):
     """CT control designed for a rigid arm, applied through flexible shafts (Problem 4.4-12).
 
-    The controller believes motor and link are rigidly joined and applies
-    ``u = (M(x) + J_m I)(qdd_d + k_v (qd_d - x') + k_p (q_d - x)) + N(x, x')``
-    at the motors, where ``x`` is what it measures: the motor angles
-    (``sensor="motor"``, encoders on the motors, the usual case) or the link
-    angles (``sensor="link"``).  Each value of ``stiffness`` (N m/rad, one per
-    batch member) is simulated side by side from rest at q = 0, shafts relaxed.
-
-    ``dt = 2 ms`` resolves shafts up to k = 1e4 N m/rad (omega_r ~ 330 rad/s):
-    the errors change by less than 1e-4 relative at dt = 1 ms.
+    Each motor (inertia J_m, angle theta_m) drives its link through a shaft,
+    ``J_m theta_m'' = u - k (theta_m - q) - b (theta_m' - q')``, and the link
+    feels ``k (theta_m - q) + b (theta_m' - q')`` as its joint torque.  The
+    controller believes motor and link are rigidly joined and applies
+    ``u = (M(x) + J_m I)(qdd_d + k_v (qd_d - x') + k_p (q_d - x)) + N(x, x')``,
+    where ``x`` is what it measures: the motor angles (``sensor="motor"``,
+    encoders on the motors) or the link angles (``sensor="link"``).  The motor
+    angles are the law's state, integrated by :func:`ctlib.simulate` with the
+    arm.  From rest at q = 0, shafts relaxed.  ``dt = 2 ms`` resolves shafts up
+    to k = 1e4 N m/rad (omega_r ~ 330 rad/s).
 
     Returns
     -------
-    (t, e, status) : times (K,), link errors q_d - q (K, B, n), status text;
-    with ``return_states`` also the states (K, B, 4n): q, q', th_m, th_m'.
+    ctlib.SimulationResult
+        ``e`` is the link error q_d - q; ``z`` the motor angles and rates.
     """
     if sensor not in ("motor", "link"):
         raise ValueError(f"sensor must be 'motor' or 'link', not {sensor!r}")
-    arm = example_arm() if arm is None else arm
     shaft = Shaft() if shaft is None else shaft
-    reference = example_reference() if reference is None else reference
-    k = np.atleast_1d(np.asarray(stiffness, float))
-    n, B = arm.n, k.size
-    n_steps = int(round(t_final / dt))
-    Mf, Nf = _numpy_dynamics(arm)
-    refs = _reference_half_grid(reference, n_steps, dt, n)
-    eye = np.eye(n)
-
-    def rhs(j, y):
-        q, qd, th, thd = (y[:, i * n:(i + 1) * n] for i in range(4))
-        x, xd = (th, thd) if sensor == "motor" else (q, qd)
-        Mx, Nx = Mf(x), Nf(x, xd)
-        a = refs[2][j] + kv * (refs[1][j] - xd) + kp * (refs[0][j] - x)
-        u = np.einsum("bij,bj->bi", Mx + shaft.J_m * eye, a) + Nx
-        coupling = k[:, None] * (th - q) + shaft.b * (thd - qd)
-        qdd = _solve(Mf(q), coupling - Nf(q, qd))
-        thdd = (u - coupling) / shaft.J_m
-        return np.concatenate([qd, qdd, thd, thdd], axis=1)
-
-    Y, status, _ = _rk4(rhs, np.zeros((B, 4 * n)), n_steps, dt)
-    t = np.arange(n_steps + 1) * dt
-    e = refs[0][0::2][:, None, :] - Y[..., :n]
-    return (t, e, status, Y) if return_states else (t, e, status)
+    p = [kp, kv, float(stiffness), shaft.b, shaft.J_m, 1.0 if sensor == "link" else 0.0]
+    return simulate(example_arm(), Controller(_flexible_law(), p, state=4), example_reference(),
+                    t_final, dt=dt)
 
 
 # ==========================================================================
@@ -893,21 +458,23 @@ _LABELS = {"q": ("joint angle", "rad", "\\theta"), "e": ("tracking error", "rad"
            "ed": ("velocity error", "rad/s", "\\dot e"), "tau": ("torque", "N m", "\\tau")}
 
 
-def _margins(fig, rows, cols, width, height, title=False):
-    """Fixed margins in inches (so figures need no tight-bbox pass when displayed)."""
-    fig.subplots_adjust(left=0.85 / width, right=1 - 0.15 / width, bottom=0.55 / height,
+def _margins(fig, rows, cols, width, height, title=False, legend_room=0.0):
+    """Fixed margins in inches; ``legend_room`` inches on the right for legends outside the axes."""
+    fig.subplots_adjust(left=0.85 / width, right=1 - (0.15 + legend_room) / width,
+                        bottom=0.55 / height,
                         top=1 - (0.6 if title else 0.35) / height,
                         hspace=0.3, wspace=0.32 if cols > 1 else 0.2)
 
 
-def _static_figure(rows, cols, width, height_per_row=2.4, sharex=True, title=False):
+def _static_figure(rows, cols, width, height_per_row=2.4, sharex=True, title=False,
+                   legend_room=0.0):
     """A pyplot-free Figure with a fixed layout (cheaper to render than constrained layout)."""
     from matplotlib.figure import Figure
 
     height = height_per_row * rows + 0.4
     fig = Figure(figsize=(width, height))
     axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)
-    _margins(fig, rows, cols, width, height, title)
+    _margins(fig, rows, cols, width, height, title, legend_room)
     return fig, axes
 
 
@@ -936,11 +503,13 @@ def figure_runs(runs, what=("e", "tau"), title=None, width=None, after=None):
 
     Each panel shows both joints (joint 2 red, as in the book); ``after``
     (s) restricts the time axis, e.g. to hide the start-up transient.
-    Lines are thinned to 2500 points (the runs have 10^4 or more).
+    Lines are thinned to 2500 points (the runs have 10^4 or more).  The
+    legends sit outside the axes, right of the last column, so they never
+    cover data.
     """
     cols = len(runs)
-    fig, axes = _static_figure(len(what), cols, width or max(6.5, min(4.2 * cols, 13.0)),
-                               title=bool(title))
+    fig, axes = _static_figure(len(what), cols, width or max(6.5, min(4.2 * cols, 13.0)) + 0.6,
+                               title=bool(title), legend_room=0.6)
     for c, (label, res) in enumerate(runs.items()):
         sel = _thin(res.t, after)
         for r, key in enumerate(what):
@@ -957,8 +526,8 @@ def figure_runs(runs, what=("e", "tau"), title=None, width=None, after=None):
                 ax.set_title(label, fontsize=10)
             if r == len(what) - 1:
                 ax.set_xlabel("time t (s)")
-            if c == 0:
-                ax.legend(loc="upper right", fontsize=7)
+            if c == cols - 1:
+                ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     if title:
         fig.suptitle(title, fontsize=11)
     return fig
@@ -966,7 +535,7 @@ def figure_runs(runs, what=("e", "tau"), title=None, width=None, after=None):
 
 def figure_example_441(res):
     """Joint angles, tracking errors and torques of Example 4.4-1 (cf. Figures 4.4.3-4.4.5)."""
-    fig, axes = _static_figure(3, 1, 8.0, 2.2)
+    fig, axes = _static_figure(3, 1, 8.8, 2.2, legend_room=0.8)
     axes = axes[:, 0]
     k = _thin(res.t)
     t = res.t[k]
@@ -981,7 +550,7 @@ def figure_example_441(res):
         ax.set_ylabel(lab)
         ax.set_title(cf, fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8, ncol=2)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     axes[-1].set_xlabel("time t (s)")
     return fig
 
@@ -989,12 +558,15 @@ def figure_example_441(res):
 # ==========================================================================
 # Dashboards
 # ==========================================================================
-def routh_dashboard(t_final=10.0, dt=1e-3):
-    """PID computed torque with the disturbance of Example 4.4-2 and a k_i slider (4.4.42).
+def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
+    """PID computed torque with the disturbance of Example 4.4-2; k_p, k_v, k_i sliders (4.4.42).
 
-    Left: the joint errors; right: the roots of ``s^3 + k_v s^2 + k_p s + k_i``
-    with the imaginary axis.  Past ``k_i = k_p k_v`` the title says
-    "unstable" and the errors grow.  Returns a :class:`ctlib.dashboards.Dashboard`.
+    ``pid_law(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps)`` is the notebook's law
+    with ``p = [k_p, k_v, k_i]``; each update runs it with new ``p`` (no new
+    compilation).  Left: the joint errors; right: the roots of
+    ``s^3 + k_v s^2 + k_p s + k_i`` with the imaginary axis.  Past
+    ``k_i = k_p k_v`` the title says "unstable" and the errors grow.
+    Returns a :class:`ctlib.dashboards.Dashboard`.
     """
     from .dashboards import Dashboard
 
@@ -1006,7 +578,7 @@ def routh_dashboard(t_final=10.0, dt=1e-3):
     ax_e.set_xlabel("time t (s)")
     ax_e.set_ylabel("tracking error (rad)")
     ax_e.grid(True, alpha=0.3)
-    ax_e.legend(loc="upper left", fontsize=8)
+    fig.legend(handles=lines, loc="outside lower center", ncol=2, fontsize=8)
     (roots_line,) = ax_r.plot([], [], "x", ms=9, mew=2, color="k")
     ax_r.axvline(0.0, color="tab:red", lw=1)
     ax_r.set_xlabel("Re s (1/s)")
@@ -1014,14 +586,14 @@ def routh_dashboard(t_final=10.0, dt=1e-3):
     ax_r.grid(True, alpha=0.3)
     ax_r.set_title("roots of $s^3 + k_v s^2 + k_p s + k_i$", fontsize=9)
 
-    def update(ki=500.0, omega_n=10.0):
-        kp, kv = controllers.critical_gains(omega_n)
-        res = simulate(arm, controllers.computed_torque(arm, kp, kv, ki), ref, t_final, dt=dt,
+    def update(kp=100.0, kv=20.0, ki=500.0):
+        res = simulate(arm, Controller(pid_law, [kp, kv, ki], state=arm.n), ref, t_final, dt=dt,
                        tau_d=[1.0, 1.0])
         for i, line in enumerate(lines):
             line.set_data(res.t, res.e[:, i])
+        ax_e.set_xlim(0.0, t_final)
         ax_e.relim()
-        ax_e.autoscale_view()
+        ax_e.autoscale_view(scalex=False)
         roots = np.roots([1.0, kv, kp, ki])
         roots_line.set_data(roots.real, roots.imag)
         span = max(np.abs(roots).max() * 1.15, 1.0)
@@ -1034,102 +606,105 @@ def routh_dashboard(t_final=10.0, dt=1e-3):
             verdict = f"marginal: k_i = k_p k_v = {bound:g} (roots on the imaginary axis)"
         else:
             verdict = f"unstable: k_i = {ki:g} > k_p k_v = {bound:g}"
-        color = "tab:green" if ki < bound else "tab:red"
-        ax_e.set_title(verdict, color=color, fontsize=10)
-        growth = res.max_error(res.t[-1] - 1.0) / max(res.max_error(1.0), 1e-300)
-        status = "" if res.ok else f"; {res.status}"
+        if not res.ok:
+            verdict += f"; {res.status}"
+        ax_e.set_title(verdict, color="tab:green" if ki < bound else "tab:red", fontsize=10)
+        last = res.max_error(max(res.t[-1] - 1.0, 0.0))
         return (f"{verdict}; largest root real part {roots.real.max():+.3g} 1/s; "
-                f"max |e| in the last second {res.max_error(res.t[-1] - 1.0):.3g} rad "
-                f"({growth:.3g} x the max after 1 s){status}")
+                f"max |e| in the last second of the run {last:.3g} rad")
 
-    return Dashboard(update, fig, ki=(500.0, 0.0, 4000.0, 50.0),
-                     omega_n=(10.0, 4.0, 20.0, 1.0))
+    return Dashboard(update, fig, kp=(100.0, 10.0, 400.0, 5.0), kv=(20.0, 2.0, 60.0, 1.0),
+                     ki=(500.0, 0.0, 6000.0, 50.0))
 
 
-#: The controllers of the head-to-head dashboard (Table 4.4.1), by dropdown label.
-HEAD_TO_HEAD = ("PD CT", "PID CT", "approximate CT", "PD-gravity", "classical PD",
-                "classical PID")
-#: The approximate CT of the dashboard refreshes M_hat, N_hat only every this many 1 ms samples.
-APPROX_INNER_EVERY = 50
 #: Torque-limit slider value meaning "no limit".
 NO_LIMIT = 200.0
 #: Joint 1's inertia along Example 4.4-1, M_11 = 3 + 2 cos(theta_2) at theta_2 = 0.1 rad: the J
 #: of the classical Routh condition (4.4.62) (with B = 0 and no gear).
 J_CLASSICAL = 3.0 + 2.0 * math.cos(0.1)
+#: |e| below this is drawn at this value on the log panel (the runs reach 1e-12).
+E_FLOOR = 1e-8
 
 
-def head_to_head_run(controller="PD CT", omega_n=10.0, ki=500.0, payload=0.0, friction=False,
+def head_to_head_run(laws, controller, omega_n=10.0, ki=500.0, payload=0.0, friction=False,
                      disturbance=0.0, torque_limit=NO_LIMIT, t_final=10.0, dt=1e-3):
-    """One run of the head-to-head comparison; returns ``(result, controller object)``.
+    """One run of the head-to-head comparison of Table 4.4.1; returns a SimulationResult.
 
-    The plant is the arm of Example 4.4-1 carrying ``payload`` kg more at its
-    tip (m2 = 1 + payload) that no controller knows about, with the friction
-    of Problem 4.4-6 (v = k = 0.1) when ``friction``, a constant disturbance
-    of ``disturbance`` N m on each joint and torque limits ``torque_limit``
-    (>= 200 N m: none).  The controllers' model is the nominal arm (m2 = 1 kg,
-    no friction).  "approximate CT" is PD computed torque whose M_hat, N_hat
-    are refreshed only every 50 ms (outer loop at 1 kHz): the book's second
-    reason for (4.4.43), saving the computation of M and N.
+    ``laws`` maps a label to ``(law, n_state)``: a law of the notebook taking
+    ``p = [k_p, k_v, k_i]`` and the size of its state (0 or 2).  Gains are
+    critically damped, ``k_p = omega_n^2``, ``k_v = 2 omega_n``.  The plant is
+    the arm of Example 4.4-1 carrying ``payload`` kg more at its tip
+    (m2 = 1 + payload) that no controller knows about, with the friction of
+    Problem 4.4-6 (v = k = 0.1) when ``friction``, a constant disturbance of
+    ``disturbance`` N m on each joint and torque limits ``torque_limit``
+    (>= 200 N m: none).
     """
-    if controller not in HEAD_TO_HEAD:
-        raise ValueError(f"controller must be one of {HEAD_TO_HEAD}, not {controller!r}")
-    model = example_arm()
+    if controller not in laws:
+        raise ValueError(f"controller must be one of {tuple(laws)}, not {controller!r}")
+    law, n_state = laws[controller]
     f = 0.1 if friction else 0.0
-    plant = model.with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
+    plant = example_arm().with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
     kp, kv = controllers.critical_gains(omega_n)
-    C = controllers
-    ctl = {"PD CT": lambda: C.computed_torque(model, kp, kv),
-           "PID CT": lambda: C.computed_torque(model, kp, kv, ki),
-           "approximate CT": lambda: C.digital_computed_torque(
-               model, kp, kv, inner_every=APPROX_INNER_EVERY),
-           "PD-gravity": lambda: C.pd_gravity(model, kp, kv),
-           "classical PD": lambda: C.independent_joint(kp, kv),
-           "classical PID": lambda: C.independent_joint(kp, kv, ki)}[controller]()
+    ctl = Controller(law, [kp, kv, ki], state=n_state)
     tau_max = None if torque_limit >= NO_LIMIT else torque_limit
-    res = simulate(plant, ctl, example_reference(), t_final, dt=dt,
-                   Ts=dt if ctl.digital else None,
-                   tau_d=[disturbance, disturbance] if disturbance else None, tau_max=tau_max)
-    return res, ctl
+    return simulate(plant, ctl, example_reference(), t_final, dt=dt,
+                    tau_d=[disturbance, disturbance] if disturbance else None, tau_max=tau_max)
 
 
-def head_to_head_dashboard(t_final=10.0, dt=1e-3):
-    """The controllers of Table 4.4.1 side by side on Example 4.4-1 (see :func:`head_to_head_run`).
+def _torque_limits(res, after, extra=()):
+    """y-limits of the torque panel from the data after ``after`` s (the t = 0 kick left out)."""
+    sel = res.t >= min(after, res.t[-1])
+    data = res.tau[sel]
+    lo, hi = float(np.nanmin(data)), float(np.nanmax(data))
+    for x in extra:
+        lo, hi = min(lo, x), max(hi, x)
+    pad = 0.12 * max(hi - lo, 1e-3)
+    return lo - pad, hi + pad
 
-    One figure (errors and torques of both joints); a dropdown over
-    :data:`HEAD_TO_HEAD` and sliders for omega_n (critical damping,
-    k_p = omega_n^2, k_v = 2 omega_n), k_i, payload, friction, disturbance
-    and torque limit.  The text gives max |e|, RMS e after 2 s and the peak
-    torque, and flags k_i > k_p k_v or a diverged run.
+
+def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
+    """The laws of Table 4.4.1 side by side on Example 4.4-1 (see :func:`head_to_head_run`).
+
+    Top: |e_i| on a log axis (so 1e-2 and 1e-6 rad are both readable);
+    bottom: the torques, scaled to the data for t >= ``after`` s so the
+    start-up kick at t = 0 does not squash the rest (its peak is in the text).
+    A dropdown over the labels of ``laws`` and sliders for omega_n (critical
+    damping), k_i, payload, friction, disturbance and torque limit.
     """
     from .dashboards import Dashboard
 
+    labels = list(laws)
     fig, axes = plots.new_figure(2, 1, width=9.0, height_per_row=2.8)
-    lines = []
-    for ax, key in zip(axes, ("e", "tau")):
-        name, unit, sym = _LABELS[key]
-        lines.append([ax.plot([], [], color=JOINT_COLORS[i], lw=1.1,
-                              label=f"${sym}_{i + 1}$")[0] for i in range(2)])
-        ax.set_ylabel(f"{name} ({unit})")
+    ax_e, ax_t = axes
+    e_lines = [ax_e.semilogy([], [], color=JOINT_COLORS[i], lw=1.1, label=f"joint {i + 1}")[0]
+               for i in range(2)]
+    t_lines = [ax_t.plot([], [], color=JOINT_COLORS[i], lw=1.1)[0] for i in range(2)]
+    ax_e.set_ylabel("|tracking error| (rad)")
+    ax_t.set_ylabel("torque (N m)")
+    ax_t.set_xlabel("time t (s)")
+    for ax in axes:
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    limit_lines = [axes[1].axhline(s * NO_LIMIT, color="0.5", ls="--", lw=0.8, visible=False)
+    fig.legend(handles=e_lines, loc="outside right upper", fontsize=8)
+    limit_lines = [ax_t.axhline(s * NO_LIMIT, color="0.5", ls="--", lw=0.8, visible=False)
                    for s in (1, -1)]
-    axes[1].set_xlabel("time t (s)")
 
-    def update(controller="PD CT", omega_n=10.0, ki=500.0, payload=0.0, friction=False,
+    def update(controller=labels[0], omega_n=10.0, ki=500.0, payload=0.0, friction=False,
                disturbance=0.0, torque_limit=NO_LIMIT):
-        res, ctl = head_to_head_run(controller, omega_n, ki, payload, friction, disturbance,
-                                    torque_limit, t_final, dt)
-        for ax, key, pair in zip(axes, ("e", "tau"), lines):
-            data = getattr(res, key)
-            for i, line in enumerate(pair):
-                line.set_data(res.t, data[:, i])
-            ax.relim()
-            ax.autoscale_view()
-        axes[0].set_xlim(0.0, t_final)
+        res = head_to_head_run(laws, controller, omega_n, ki, payload, friction, disturbance,
+                               torque_limit, t_final, dt)
+        mag = np.maximum(np.abs(res.e), E_FLOOR)
+        for i in range(2):
+            e_lines[i].set_data(res.t, mag[:, i])
+            t_lines[i].set_data(res.t, res.tau[:, i])
+        ax_e.set_xlim(0.0, t_final)
+        finite = mag[np.isfinite(mag)]
+        top = float(finite.max()) if finite.size else 1.0
+        ax_e.set_ylim(E_FLOOR / 2, 3.0 * top)
+        limited = torque_limit < NO_LIMIT
         for s, line in zip((1, -1), limit_lines):
-            line.set_visible(torque_limit < NO_LIMIT)
+            line.set_visible(limited)
             line.set_ydata([s * torque_limit] * 2)
+        ax_t.set_ylim(*_torque_limits(res, after, (torque_limit, -torque_limit) if limited else ()))
         kp, kv = controllers.critical_gains(omega_n)
         notes = []
         if controller == "PID CT" and ki >= kp * kv:
@@ -1142,15 +717,16 @@ def head_to_head_dashboard(t_final=10.0, dt=1e-3):
         head = f"{controller}, omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})"
         if "PID" in controller:
             head += f", k_i = {ki:g}"
-        axes[0].set_title(head if not notes else "; ".join(notes), fontsize=9,
-                          color="tab:red" if notes else "black")
-        after = min(2.0, res.t[-1])
+        ax_e.set_title(head if not notes else "; ".join(notes), fontsize=9,
+                       color="tab:red" if notes else "black")
+        later = min(2.0, res.t[-1])
         text = (f"{head}: max |e| = {res.max_error():.3g} rad, max |e| (t >= 2 s) = "
-                f"{res.max_error(after):.3g} rad, RMS e (t >= 2 s) = {res.rms_error(after):.3g} "
-                f"rad, peak |tau| = {res.peak_torque():.3g} N m")
-        return text + ("".join(f"\n⚠ {n}" for n in notes))
+                f"{res.max_error(later):.3g} rad, RMS e (t >= 2 s) = {res.rms_error(later):.3g} "
+                f"rad, peak |tau| = {res.peak_torque():.3g} N m (torque axis drawn from "
+                f"t = {after:g} s)")
+        return text + "".join(f"\n⚠ {n}" for n in notes)
 
-    return Dashboard(update, fig, controller=list(HEAD_TO_HEAD),
+    return Dashboard(update, fig, controller=labels,
                      omega_n=(10.0, 2.0, 60.0, 1.0), ki=(500.0, 0.0, 5000.0, 50.0),
                      payload=(0.0, 0.0, 3.0, 0.1), friction=False,
                      disturbance=(0.0, 0.0, 5.0, 0.1), torque_limit=(NO_LIMIT, 5.0, NO_LIMIT, 5.0))
@@ -1160,13 +736,14 @@ def head_to_head_dashboard(t_final=10.0, dt=1e-3):
 # Exercise checks
 # ==========================================================================
 _ALIASES = {"k_p": "kp", "kp": "kp", "K_p": "kp", "k_v": "kv", "kv": "kv", "K_v": "kv",
-            "k_i": "ki", "ki": "ki", "K_i": "ki", "s": "s", "J": "J", "B": "B"}
+            "k_i": "ki", "ki": "ki", "K_i": "ki", "s": "s", "J": "J", "B": "B",
+            "omega": "w", "w": "w", "ω": "w"}
 
 
 def _not_done(title, what):
-    c = Checklist(title)
-    c.check(False, "", f"not done yet: {what}")
-    return c.done()
+    """The one line an unanswered exercise prints; returns None (no bare False in the notebook)."""
+    print(f"{title}: not done yet ({what})")
+    return None
 
 
 def _by_name(expr, allowed):
@@ -1184,131 +761,211 @@ def _by_name(expr, allowed):
     return expr.xreplace(subs), sorted(unknown), canon
 
 
+def _as_function(c, name, expr, allowed):
+    """A numeric function f(**canonical names) from a sympy expression, or None (recorded)."""
+    sp = _sympy()
+    if expr is None:
+        c.check(False, "", f"{name}: missing")
+        return None
+    try:
+        sexpr, unknown, canon = _by_name(expr, allowed)
+    except (sp.SympifyError, TypeError) as exc:
+        c.check(False, "", f"{name}: not a sympy expression ({exc})")
+        return None
+    if unknown:
+        c.check(False, "", f"{name}: unknown symbol(s) {unknown}; use only "
+                           f"{', '.join(sorted(allowed))}")
+        return None
+    names = sorted(allowed)
+    f = sp.lambdify([canon[k] for k in names], sexpr, "math")
+    return lambda **v: float(f(*(v[k] for k in names)))
+
+
+def _H2(kp, kv, w):
+    return 1.0 / ((kp - w * w) ** 2 + (kv * w) ** 2)
+
+
+def check_4_4_1(H2_critical=None, w_peak=None, sup_H=None, sup_sH=None):
+    """Problem 4.4-1: the steps to (4.4.30) and (4.4.32), as sympy expressions.
+
+    ``H2_critical``: |H(j omega)|^2 at critical damping, in omega and k_p;
+    ``w_peak``: the frequency where |j omega H(j omega)| is largest, for any
+    damping (in k_p, k_v); ``sup_H`` (critical damping) and ``sup_sH`` (any
+    damping): the suprema, in k_p and k_v.  Compared numerically at several
+    gains; a wrong answer gets a hint, never the value.
+    """
+    title = "Problem 4.4-1"
+    if all(x is None for x in (H2_critical, w_peak, sup_H, sup_sH)):
+        return _not_done(title, "give H2_critical, w_peak, sup_H and sup_sH as sympy expressions")
+    c = Checklist(title)
+    cases = [(4.0, 4.0), (100.0, 20.0), (2500.0, 100.0)]           # critically damped
+    loose = [(100.0, 6.0), (49.0, 30.0)]                          # other damping
+    f = _as_function(c, "H2_critical", H2_critical, {"w", "kp"})
+    if f is not None:
+        ok = all(math.isclose(f(w=w, kp=kp), _H2(kp, kv, w), rel_tol=1e-9)
+                 for kp, kv in cases for w in (0.3, 3.0, 30.0))
+        c.check(ok, "|H(jw)|^2 at critical damping is right",
+                "|H(jw)|^2 at critical damping is not right: put k_v = 2 sqrt(k_p) into "
+                "(k_p - w^2)^2 + k_v^2 w^2 and expand")
+    f = _as_function(c, "w_peak", w_peak, {"kp", "kv"})
+    if f is not None:
+        def peak(kp, kv):
+            w = np.logspace(-3, 3, 200001) * math.sqrt(kp)
+            return float(w[np.argmax(w * w * _H2(kp, kv, w))])
+        ok = all(math.isclose(f(kp=kp, kv=kv), peak(kp, kv), rel_tol=1e-3) for kp, kv in cases + loose)
+        c.check(ok, "the peak frequency of |jwH| is right (and does not depend on the damping)",
+                "the peak frequency of |jwH| is not right: where is (k_p - w^2)^2 / w^2 smallest?")
+    for name, expr, deriv, gains in (("sup_H", sup_H, 0, cases), ("sup_sH", sup_sH, 1, cases + loose)):
+        f = _as_function(c, name, expr, {"kp", "kv"})
+        if f is None:
+            continue
+        ok = all(math.isclose(f(kp=kp, kv=kv), _sup_numeric(kp, kv, deriv), rel_tol=1e-4)
+                 for kp, kv in gains)
+        hint = ("|H| at critical damping falls from w = 0: evaluate it there" if deriv == 0 else
+                "evaluate |jwH| at your peak frequency; the result holds for every damping")
+        c.check(ok, f"{name} is right", f"{name} is not the Bode peak: {hint}")
+    return c.done()
+
+
 def _sup_numeric(kp, kv, derivative):
     w = np.concatenate([[0.0], np.logspace(-3, 4, 40001)]) * math.sqrt(kp)
     h = (1j * w) ** derivative / ((1j * w) ** 2 + kv * 1j * w + kp)
     return float(np.abs(h).max())
 
 
-def check_4_4_1(sup_H=None, sup_sH=None):
-    """Problem 4.4-1: sup |H(jw)| and sup |jw H(jw)| for critical damping, as expressions.
+_RUNS = {}
 
-    Give sympy expressions (or numbers-valued functions ``f(kp, kv)``) in
-    ``k_p`` and/or ``k_v``; they are compared with a dense frequency sweep
-    at several critically damped gain pairs (k_v = 2 sqrt(k_p)).
-    """
-    title = "Problem 4.4-1"
-    if sup_H is None or sup_sH is None:
-        return _not_done(title, "give sup_H and sup_sH as expressions in k_p, k_v")
-    c = Checklist(title)
-    for name, expr, deriv, right in (("sup|H|", sup_H, 0, "1/k_p"), ("sup|jwH|", sup_sH, 1, "1/k_v")):
-        if callable(expr) and not hasattr(expr, "free_symbols"):
-            f = expr
-            unknown = []
-        else:
-            sexpr, unknown, canon = _by_name(expr, {"kp", "kv"})
-            if not unknown:
-                sp = _sympy()
-                f = sp.lambdify((canon["kp"], canon["kv"]), sexpr, "math")
-        if unknown:
-            c.check(False, "", f"{name}: unknown symbol(s) {unknown}; use k_p and k_v only "
-                               "(a supremum over omega no longer depends on omega)")
-            continue
-        bad = []
-        for kp in (4.0, 100.0, 2500.0):
-            kv = 2 * math.sqrt(kp)
-            got, want = float(f(kp, kv)), _sup_numeric(kp, kv, deriv)
-            if not math.isclose(got, want, rel_tol=1e-4):
-                bad.append(f"k_p = {kp:g}: yours {got:.6g}, the Bode peak is {want:.6g}")
-        c.check(not bad, f"{name} = {right} at critical damping", f"{name}: " + "; ".join(bad))
-    return c.done()
+
+def _underdamped_run(zeta):
+    key = ("4.4-2", round(float(zeta), 12))
+    if key not in _RUNS:
+        arm = example_arm()
+        kp, kv = controllers.critical_gains(10.0, zeta=zeta)
+        _RUNS[key] = simulate(arm, controllers.computed_torque(arm, kp, kv), example_reference(), 3.0)
+    return _RUNS[key]
 
 
 def check_4_4_2(answer=None):
     """Problem 4.4-2: an underdamped run of Example 4.4-1.
 
-    ``answer = dict(zeta=..., min_e2=...)``: the damping ratio you used with
-    omega_n = 10 rad/s (k_p = 100, k_v = 20 zeta) and the most negative value
-    of e_2 you measured.  From the assumed start e_2(0) = 0.1 rad,
-    e_2'(0) = 0, the free response of (4.4.15) undershoots to
-    ``-0.1 exp(-zeta pi / sqrt(1 - zeta^2))``.
+    ``answer = dict(zeta=..., min_e1=..., min_e2=...)``: the damping ratio
+    used with omega_n = 10 rad/s (k_p = 100, k_v = 20 zeta) and the most
+    negative values of e_1 and e_2 measured in the first 3 s of the run from
+    rest at q = 0.  They are compared with our own run at that zeta.
     """
     title = "Problem 4.4-2"
     if answer is None:
-        return _not_done(title, "set answer = dict(zeta=..., min_e2=...)")
+        return _not_done(title, "set answer = dict(zeta=..., min_e1=..., min_e2=...)")
     c = Checklist(title)
     zeta = float(answer.get("zeta", float("nan")))
-    min_e2 = float(answer.get("min_e2", float("nan")))
     if not c.check(0 < zeta < 1, f"zeta = {zeta:g} is underdamped",
                    f"zeta = {zeta:g} is not underdamped: choose 0 < zeta < 1"):
         return c.done()
-    want = -0.1 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
-    c.check(min_e2 < 0, "e_2 overshoots zero (it goes negative)",
-            f"min e_2 = {min_e2:.4g} should be negative: an underdamped error overshoots zero")
-    c.check(math.isclose(min_e2, want, rel_tol=0.02, abs_tol=2e-4),
-            f"min e_2 = {min_e2:.4g} rad matches -0.1 exp(-zeta pi/sqrt(1-zeta^2)) = {want:.4g}",
-            f"min e_2 = {min_e2:.4g} rad, but the second-order error system gives {want:.4g}: "
-            "use k_v = 2 zeta omega_n with omega_n = 10 and start from q(0) = q'(0) = 0")
+    res = _underdamped_run(zeta)
+    for i, key in enumerate(("min_e1", "min_e2")):
+        if not c.check(key in answer, f"{key} given", f"{key} is missing"):
+            continue
+        value, want = float(answer[key]), float(res.e[:, i].min())
+        c.check(math.isclose(value, want, rel_tol=0.02, abs_tol=2e-4),
+                f"{key} = {value:.4g} rad agrees with our run",
+                f"{key} = {value:.4g} rad does not agree with our run at this zeta: simulate with "
+                "k_p = 100, k_v = 20 zeta from q(0) = q'(0) = 0 for 3 s and take the minimum of "
+                f"e[:, {i}] (the error q_d - q, not q)")
     return c.done()
 
 
-def check_4_4_3(delta1=None, ki_max=None):
-    """Problem 4.4-3: the PID characteristic polynomial (4.4.61) and the Routh bound (4.4.62).
+def check_4_4_3(delta1=None, routh_s1=None, ki_max=None):
+    """Problem 4.4-3: the PID loop of Figure 4.4.12, step by step.
 
-    ``delta1``: Delta_1(s) as a sympy expression in s, J, B, k_p, k_v, k_i;
-    ``ki_max``: the largest stable k_i (an expression, or the inequality
-    ``k_i < ...``).
+    ``delta1``: the characteristic polynomial Delta_1(s) (any constant
+    multiple), ``routh_s1``: the first-column entry of the s^1 row of its
+    Routh array (for Delta_1 with leading coefficient J), ``ki_max``: the
+    largest stable k_i (an expression, or the inequality ``k_i < ...``).
+    Symbols s, J, B, k_p, k_v, k_i.
     """
     sp = _sympy()
     title = "Problem 4.4-3"
-    if delta1 is None or ki_max is None:
-        return _not_done(title, "give delta1 (a polynomial in s) and ki_max")
+    if delta1 is None and routh_s1 is None and ki_max is None:
+        return _not_done(title, "give delta1, routh_s1 and ki_max")
     c = Checklist(title)
     allowed = {"s", "J", "B", "kp", "kv", "ki"}
-    tf = classical_transfer_functions(integral=True)
-    ref = tf["Delta"].xreplace({tf[k]: sp.Symbol(n, positive=True) for k, n in
-                                (("s", "s"), ("J", "J"), ("B", "B"), ("kp", "kp"),
-                                 ("kv", "kv"), ("ki", "ki"))})
-    mine, unknown, canon = _by_name(delta1, allowed)
-    if c.check(not unknown, "Delta_1 uses s, J, B, k_p, k_v, k_i",
-               f"Delta_1 has unknown symbol(s) {unknown}"):
-        ratio = sp.simplify(mine / ref)
-        c.check(ratio != 0 and canon["s"] not in ratio.free_symbols,
-                "Delta_1(s) = J s^3 + (B + k_v) s^2 + k_p s + k_i (up to a constant factor)",
-                f"Delta_1 = {sp.expand(mine)} is not proportional to {ref}")
-    if isinstance(ki_max, sp.core.relational.Relational):
-        ki_max = ki_max.rhs if _by_name(ki_max.lhs, allowed)[0] == canon["ki"] else ki_max.lhs
-    bound, unknown, canon = _by_name(ki_max, allowed)
-    want = (canon["B"] + canon["kv"]) * canon["kp"] / canon["J"]
-    if c.check(not unknown, "the bound uses J, B, k_p, k_v", f"the bound has unknown symbol(s) {unknown}"):
-        c.check(sp.simplify(bound - want) == 0, "k_i < (B + k_v) k_p / J (Routh)",
-                f"your bound {bound} differs from the Routh condition {want}")
+    S = {k: sp.Symbol(k, positive=True) for k in allowed}
+    ref = S["J"] * S["s"] ** 3 + (S["B"] + S["kv"]) * S["s"] ** 2 + S["kp"] * S["s"] + S["ki"]
+    entry = ((S["B"] + S["kv"]) * S["kp"] - S["J"] * S["ki"]) / (S["B"] + S["kv"])
+    bound_ref = (S["B"] + S["kv"]) * S["kp"] / S["J"]
+
+    def same(got, want, scale_free=False):
+        mine, unknown, _ = _by_name(got, allowed)
+        if unknown:
+            return None, unknown
+        if scale_free:
+            ratio = sp.simplify(mine / want)
+            return bool(ratio != 0 and not (ratio.free_symbols & {S["s"]}) and
+                        ratio.free_symbols <= set()), []
+        return sp.simplify(mine - want) == 0, []
+
+    if delta1 is not None:
+        ok, unknown = same(delta1, ref, scale_free=True)
+        if c.check(not unknown, "Delta_1 uses s, J, B, k_p, k_v, k_i",
+                   f"Delta_1 has unknown symbol(s) {unknown}"):
+            c.check(ok, "Delta_1(s) is the characteristic polynomial",
+                    "Delta_1 is not the closed loop's characteristic polynomial: write the motor "
+                    "(4.4.53) with u = (k_p + k_i/s) E - k_v s theta and clear the 1/s")
+    else:
+        c.check(False, "", "delta1 is missing")
+    if routh_s1 is not None:
+        ok, unknown = same(routh_s1, entry)
+        if c.check(not unknown, "the Routh entry uses J, B, k_p, k_v, k_i",
+                   f"the Routh entry has unknown symbol(s) {unknown}"):
+            c.check(ok, "the s^1 entry of the Routh array is right",
+                    "the s^1 entry is not right: it is (a1 a2 - a0 a3)/a1 for "
+                    "a0 s^3 + a1 s^2 + a2 s + a3")
+    else:
+        c.check(False, "", "routh_s1 is missing")
+    if ki_max is not None:
+        if isinstance(ki_max, sp.core.relational.Relational):
+            lhs = _by_name(ki_max.lhs, allowed)[0]
+            ki_max = ki_max.rhs if lhs == S["ki"] else ki_max.lhs
+        ok, unknown = same(ki_max, bound_ref)
+        if c.check(not unknown, "the bound uses J, B, k_p, k_v",
+                   f"the bound has unknown symbol(s) {unknown}"):
+            c.check(ok, "the Routh bound on k_i is right",
+                    "the bound is not right: the s^1 entry must stay positive; solve for k_i")
+    else:
+        c.check(False, "", "ki_max is missing")
     return c.done()
 
 
 def _payload_run(omega_n, ki=0.0):
-    arm = example_arm()
-    kp, kv = controllers.critical_gains(omega_n)
-    return simulate(arm, controllers.computed_torque(arm, kp, kv, ki), example_reference(), 10.0,
-                    plant_changes=[(5.0, {"m2": 2.0})])
+    key = ("payload", float(omega_n), float(ki))
+    if key not in _RUNS:
+        arm = example_arm()
+        kp, kv = controllers.critical_gains(omega_n)
+        _RUNS[key] = simulate(arm, controllers.computed_torque(arm, kp, kv, ki), example_reference(),
+                              10.0, plant_changes=[(5.0, {"m2": 2.0})])
+    return _RUNS[key]
 
 
 def _friction_run(omega_n, ki=0.0):
-    plant = arms.two_link_planar(fv=0.1, fd=0.1)
-    model = plant.with_params(fv1=0, fv2=0, fd1=0, fd2=0)
-    kp, kv = controllers.critical_gains(omega_n)
-    return simulate(plant, controllers.computed_torque(model, kp, kv, ki), example_reference(), 10.0)
+    key = ("friction", float(omega_n), float(ki))
+    if key not in _RUNS:
+        plant = arms.two_link_planar(fv=0.1, fd=0.1)
+        model = plant.with_params(fv1=0, fv2=0, fd1=0, fd2=0)
+        kp, kv = controllers.critical_gains(omega_n)
+        _RUNS[key] = simulate(plant, controllers.computed_torque(model, kp, kv, ki),
+                              example_reference(), 10.0)
+    return _RUNS[key]
 
 
-def _numbers(c, answer, measure, label, rel=0.03):
-    """Compare {key: number} with measure(key); returns the measured values."""
+def _numbers(c, answer, measure, label, hint, rel=0.03):
+    """Compare {key: number} with measure(key) (hint on failure, never our value)."""
     measured = {}
     for key, value in answer.items():
         want = measure(key)
         measured[key] = want
         c.check(math.isclose(float(value), want, rel_tol=rel, abs_tol=1e-6),
-                f"{label(key)}: {float(value):.4g} (we measure {want:.4g})",
-                f"{label(key)}: yours {float(value):.4g}, we measure {want:.4g}")
+                f"{label(key)}: {float(value):.4g} agrees with our run",
+                f"{label(key)}: {float(value):.4g} is not within {100 * rel:g} % of our run; {hint}")
     return measured
 
 
@@ -1316,6 +973,12 @@ def _split(answer, flag):
     answer = dict(answer)
     verdict = answer.pop(flag, None)
     return answer, verdict
+
+
+def _verdict(c, verdict, truth, flag, right, look):
+    if not c.check(isinstance(verdict, bool), f"{flag} given", f"give {flag!r} as True or False"):
+        return
+    c.check(verdict is truth, right, f"{flag!r}: look again at {look}")
 
 
 def check_4_4_4(answer=None):
@@ -1332,11 +995,13 @@ def check_4_4_4(answer=None):
     if not c.check(len(values) >= 2, "at least two omega_n values", "try at least two values of omega_n"):
         return c.done()
     meas = _numbers(c, values, lambda w: _payload_run(float(w)).max_error(5.0),
-                    lambda w: f"omega_n = {w:g}: max |e| for t >= 5 s")
+                    lambda w: f"omega_n = {w:g}: max |e| for t >= 5 s",
+                    "use k_p = omega_n^2, k_v = 2 omega_n, plant_changes=[(5.0, {'m2': 2.0})] "
+                    "and result.max_error(5.0)")
     ws = sorted(meas)
     truth = all(meas[a] > meas[b] for a, b in zip(ws, ws[1:]))
-    c.check(verdict is truth, f"larger gains {'do' if truth else 'do not'} help",
-            f"'larger_gains_help' should be {truth}: look at how the error changes with omega_n")
+    _verdict(c, verdict, truth, "larger_gains_help",
+             f"larger gains {'do' if truth else 'do not'} help", "how your errors change with omega_n")
     return c.done()
 
 
@@ -1355,11 +1020,13 @@ def check_4_4_5(answer=None):
     if not c.check(not missing, "PD and PID values given", f"missing {sorted(missing)}"):
         return c.done()
     meas = _numbers(c, values, lambda k: _payload_run(10.0, 500.0 if k == "PID" else 0.0).max_error(8.0),
-                    lambda k: f"{k}: max |e| for t >= 8 s")
+                    lambda k: f"{k}: max |e| for t >= 8 s",
+                    "omega_n = 10 (k_p = 100, k_v = 20), k_i = 500 for PID, the payload at 5 s, "
+                    "result.max_error(8.0)")
     truth = meas["PID"] < 0.5 * meas["PD"]
-    c.check(verdict is truth, f"the integral term {'helps' if truth else 'does not help'} "
-            "(it removes the constant part: the payload's extra gravity)",
-            f"'integral_helps' should be {truth}")
+    _verdict(c, verdict, truth, "integral_helps",
+             f"the integral term {'helps' if truth else 'does not help'} "
+             "(it removes the constant part: the payload's extra gravity)", "your two numbers")
     return c.done()
 
 
@@ -1376,11 +1043,13 @@ def check_4_4_6(answer=None):
     if not c.check(len(values) >= 2, "at least two omega_n values", "try at least two values of omega_n"):
         return c.done()
     meas = _numbers(c, values, lambda w: _friction_run(float(w)).max_error(2.0),
-                    lambda w: f"omega_n = {w:g}: max |e| for t >= 2 s")
+                    lambda w: f"omega_n = {w:g}: max |e| for t >= 2 s",
+                    "the plant has the friction, the controller's model does not; "
+                    "result.max_error(2.0)")
     ws = sorted(meas)
     truth = all(meas[a] > meas[b] for a, b in zip(ws, ws[1:]))
-    c.check(verdict is truth, f"larger gains {'do' if truth else 'do not'} help",
-            f"'larger_gains_help' should be {truth}")
+    _verdict(c, verdict, truth, "larger_gains_help",
+             f"larger gains {'do' if truth else 'do not'} help", "how your errors change with omega_n")
     return c.done()
 
 
@@ -1400,40 +1069,28 @@ def check_4_4_7(answer=None):
     if not c.check(not missing, "PD and PID values given", f"missing {sorted(missing)}"):
         return c.done()
     meas = _numbers(c, values, lambda k: _friction_run(10.0, 500.0 if k == "PID" else 0.0).max_error(2.0),
-                    lambda k: f"{k}: max |e| for t >= 2 s")
+                    lambda k: f"{k}: max |e| for t >= 2 s",
+                    "omega_n = 10, k_i = 500 for PID, friction in the plant only, "
+                    "result.max_error(2.0)")
     truth = meas["PID"] < 0.1 * meas["PD"]
-    c.check(verdict is truth,
-            f"the integral term {'removes' if truth else 'does not remove'} the friction error: "
-            "friction changes sign with the velocity, so its average is nearly zero",
-            f"'integral_removes_it' should be {truth}: compare the two numbers")
+    _verdict(c, verdict, truth, "integral_removes_it",
+             f"the integral term {'removes' if truth else 'does not remove'} the friction error: "
+             "friction changes sign with the velocity, so its average is nearly zero",
+             "the ratio of your two numbers (under a tenth?)")
     return c.done()
-
-
-#: Gear ratios, gains and horizon of the actuator Problems 4.4-8..11.
-ACTUATOR_CASE = dict(kp=100.0, kv=20.0, t_final=2.0, after=1.0)
-
-
-def _exact_voltage(q, qd, q_d, qd_d, qdd_d, r=0.1, kp=100.0, kv=20.0, motor=None, variant="exact"):
-    motor = Motor() if motor is None else motor
-    Mf, Nf = _numpy_dynamics(example_arm())
-    M, N = Mf(q[None]), Nf(q[None], qd[None])
-    law = motor_torque_law(variant, kp, kv)
-    tau = law(q[None], qd[None], np.zeros((1, 2)), (q_d[None], qd_d[None], qdd_d[None]), M, N,
-              np.atleast_1d(motor.joint_inertia(r)), np.atleast_1d(motor.joint_damping(r)))
-    return (r / motor.K_M) * tau[0]
 
 
 def check_4_4_8(law=None, r=0.1):
     """Problem 4.4-8: exact CT in armature voltages for the arm with motors (k_p = 100, k_v = 20).
 
-    ``law(q, qd, q_d, qd_d, qdd_d) -> v`` (arrays (2,), volts) for gear ratio
-    ``r`` and the :class:`Motor` constants.  Checked at random states
-    against the exact law and by simulation: the error must die out as in
-    Example 4.4-1 (below 1e-4 rad after 1 s).
+    ``law(q, qd, eps, q_d, qd_d, qdd_d, r) -> v`` (arrays (2,), volts) for the
+    :class:`Motor` constants.  Checked at random states against the exact law
+    and by simulation (:func:`simulate_motor_arm`): the error must die out as
+    in Example 4.4-1 (below 1e-4 rad after 1 s).
     """
     title = "Problem 4.4-8"
     if law is None:
-        return _not_done(title, "write law(q, qd, q_d, qd_d, qdd_d) returning the voltages v")
+        return _not_done(title, "write law(q, qd, eps, q_d, qd_d, qdd_d, r) returning the voltages v")
     c = Checklist(title)
     rng = np.random.default_rng(44)
     worst, hint = 0.0, ""
@@ -1441,13 +1098,14 @@ def check_4_4_8(law=None, r=0.1):
              "motor only": "you left out the arm's M(q) and N(q, q')"}
     for _ in range(5):
         q, qd, q_d, qd_d, qdd_d = rng.uniform(-1, 1, (5, 2))
-        want = _exact_voltage(q, qd, q_d, qd_d, qdd_d, r)
-        got = np.asarray(law(q, qd, q_d, qd_d, qdd_d), float)
+        eps = np.zeros(2)
+        want = _motor_voltage("exact", q, qd, eps, q_d, qd_d, qdd_d, r)
+        got = np.asarray(law(q, qd, eps, q_d, qd_d, qdd_d, r), float)
         err = float(np.abs(got - want).max() / max(np.abs(want).max(), 1e-9))
         if err > worst:
             worst = err
             for variant, text in hints.items():
-                if np.allclose(got, _exact_voltage(q, qd, q_d, qd_d, qdd_d, r, variant=variant),
+                if np.allclose(got, _motor_voltage(variant, q, qd, eps, q_d, qd_d, qdd_d, r),
                                rtol=1e-6):
                     hint = text
             if not hint and np.allclose(got * r, want, rtol=1e-6):
@@ -1457,61 +1115,15 @@ def check_4_4_8(law=None, r=0.1):
     c.check(worst < 1e-6, "v equals the exact CT voltage at random states",
             f"v differs from the exact CT voltage (relative error {worst:.3g})"
             + (f": {hint}" if hint else ""))
-    res = simulate_motor_arm(law, r=r, voltage=True, t_final=1.2)
-    err = float(res.max_error(1.0)[0])
+    res = simulate_motor_arm(law, r=r, t_final=1.2)
+    err = float(res.max_error(1.0))
     c.check(err < 1e-4, f"the error dies out: max |e| for t >= 1 s is {err:.2g} rad",
             f"the error does not die out: max |e| for t >= 1 s is {err:.3g} rad"
-            + ("" if res.status == "ok" else f" ({res.status})"))
+            + ("" if res.ok else f" ({res.status})"))
     return c.done()
 
 
-_GEAR_CACHE = {}
-
-
-def gear_study(kind, ratios, kp=100.0, kv=20.0, ki=0.0):
-    """max |e| for 1 <= t <= 2 s of the arm with motors under ``motor_torque_law(kind, ...)``.
-
-    One batch run over the gear ratios (Problems 4.4-9..11); returns
-    ``{r: max |e|}``.  Results are remembered, so a check after a solution is free.
-    """
-    return gear_studies([(kind, kp, kv, ki)], ratios)[(kind, float(kp), float(kv), float(ki))]
-
-
-def gear_studies(specs, ratios):
-    """:func:`gear_study` for several laws ``(kind, kp, kv, ki)`` in one batch run.
-
-    Returns ``{(kind, kp, kv, ki): {r: max |e|}}``.
-    """
-    ratios = tuple(float(r) for r in ratios)
-    specs = [(k, float(kp), float(kv), float(ki)) for k, kp, kv, ki in specs]
-    todo = [sp_ for sp_ in specs if (sp_, ratios) not in _GEAR_CACHE]
-    if todo:
-        laws = [motor_torque_law(*sp_) for sp_ in todo]
-        R = len(ratios)
-
-        def law(q, qd, eps, ref, M, N, Jr, Br):          # each law on its block of rows
-            out = np.empty_like(q)
-            for j, f in enumerate(laws):
-                rows = slice(j * R, (j + 1) * R) if q.shape[0] == R * len(laws) else None
-                if rows is None:                          # the output pass: K*B rows, interleaved
-                    rows = np.flatnonzero((np.arange(q.shape[0]) % (R * len(laws))) // R == j)
-                ref_j = tuple(x if x.shape[0] == 1 else x[rows] for x in ref)
-                out[rows] = f(q[rows], qd[rows], eps[rows], ref_j, M[rows], N[rows], Jr[rows],
-                              Br[rows])
-            return out
-
-        res = simulate_motor_arm(law, r=np.tile(ratios, len(todo)), t_final=ACTUATOR_CASE["t_final"])
-        errs = res.max_error(ACTUATOR_CASE["after"])
-        for j, sp_ in enumerate(todo):
-            _GEAR_CACHE[(sp_, ratios)] = dict(zip(ratios, (float(x) for x in errs[j * R:(j + 1) * R])))
-    return {sp_: dict(_GEAR_CACHE[(sp_, ratios)]) for sp_ in specs}
-
-
-def _motor_errors(kind, ratios, kp=100.0, kv=20.0, ki=0.0):
-    return gear_study(kind, ratios, kp, kv, ki)
-
-
-def _gear_check(title, answer, kind, flag, expect_increasing, ki=0.0, kp=100.0, kv=20.0):
+def _gear_check(title, answer, kind, flag, expect_increasing, ki=0.0):
     if answer is None:
         return _not_done(title, f"fill in {{r: max |e| for t >= 1 s, ..., {flag!r}: ...}}")
     c = Checklist(title)
@@ -1520,17 +1132,17 @@ def _gear_check(title, answer, kind, flag, expect_increasing, ki=0.0, kp=100.0, 
     if not c.check(len(values) >= 2, "at least two gear ratios", "try at least two gear ratios"):
         return c.done()
     ratios = sorted(values)
-    meas = _motor_errors(kind, ratios, kp, kv, ki)
+    meas = _motor_errors(kind, ratios, ki)
     for r in ratios:
         value = float(values[r])
         c.check(math.isclose(value, meas[r], rel_tol=0.03, abs_tol=1e-6),
-                f"r = {r:g}: max |e| = {value:.4g} rad (we measure {meas[r]:.4g})",
-                f"r = {r:g}: yours {value:.4g}, we measure {meas[r]:.4g} "
-                f"(t_final = 2 s, error after 1 s, k_p = {kp:g}, k_v = {kv:g})")
+                f"r = {r:g}: max |e| = {value:.4g} rad agrees with our run",
+                f"r = {r:g}: {value:.4g} rad is not within 3 % of our run; check your law "
+                "(k_p = 100, k_v = 20), simulate_motor_arm(law, r) and result.max_error(1.0)")
     errs = [meas[r] for r in ratios]                      # increasing r
-    worse_small_r = all(a > b for a, b in zip(errs, errs[1:]))
-    truth = worse_small_r if expect_increasing else all(a < b for a, b in zip(errs, errs[1:]))
-    c.check(verdict is truth, f"{flag} is {truth}", f"{flag!r} should be {truth}")
+    truth = (all(a > b for a, b in zip(errs, errs[1:])) if expect_increasing
+             else all(a < b for a, b in zip(errs, errs[1:])))
+    _verdict(c, verdict, truth, flag, f"{flag} is {truth}", "how your errors change with r")
     return c.done()
 
 
@@ -1553,28 +1165,20 @@ def check_4_4_10(answer=None):
 def check_4_4_11(answer=None):
     """Problem 4.4-11: classical PID designed on the motor model, run on arm plus motors.
 
-    Gains placed for ``J (s^3 + k_v s^2 + k_p s + k_i)`` with the outer-loop
-    numbers of Problem 4.4-10 (k_p = 100, k_v = 20) and k_i = 500
-    (``motor_torque_law("classical", 100, 20, 500)``).
+    Gains placed for ``J (s^3 + k_v s^2 + k_p s + k_i)`` with ``J = J_m/r^2``,
+    k_p = 100, k_v = 20, k_i = 500.
     ``answer = {r: max|e| for 1 <= t <= 2 s, ..., "better_as_r_decreases": True/False}``.
     """
     return _gear_check("Problem 4.4-11", answer, "classical", "better_as_r_decreases", False,
                        ki=500.0)
 
 
-_FLEX_CACHE = {}
-
-
-def flexible_study(ks):
-    """Mean of e_1 over 1 <= t <= 1.5 s for rigid CT through shafts of stiffness ``ks``.
-
-    Motor encoders (Problem 4.4-12); one batch run, remembered.  Returns ``{k: mean e_1}``.
-    """
-    key = tuple(float(k) for k in ks)
-    if key not in _FLEX_CACHE:
-        t, e, _ = simulate_flexible_arm(key)
-        _FLEX_CACHE[key] = dict(zip(key, (float(x) for x in e[t >= 1.0, :, 0].mean(axis=0))))
-    return dict(_FLEX_CACHE[key])
+def _flexible_mean(k):
+    key = ("flex", float(k))
+    if key not in _RUNS:
+        res = simulate_flexible_arm(k)
+        _RUNS[key] = float(res.e[res.t >= 1.0, 0].mean())
+    return _RUNS[key]
 
 
 def check_4_4_12(answer=None):
@@ -1583,9 +1187,7 @@ def check_4_4_12(answer=None):
     ``answer = {k: mean of e_1 over 1 <= t <= 1.5 s, ..., "link_sensing_stable": True/False}``
     for at least two shaft stiffnesses k (N m/rad), and whether the same
     controller is stable when it measures the link angles instead (judged
-    from :func:`flexible_joint_poles` for joint 2, J_link = 1 kg m^2, at your stiffest shaft).
-    The mean error should be close to the shaft's twist under gravity,
-    G_1(0, 0) / k = 29.4 N m / k.
+    for joint 2, J_link = 1 kg m^2, at your stiffest shaft).
     """
     title = "Problem 4.4-12"
     if answer is None:
@@ -1596,17 +1198,18 @@ def check_4_4_12(answer=None):
     if not c.check(len(values) >= 2, "at least two stiffnesses", "try at least two stiffnesses"):
         return c.done()
     ks = sorted(values)
-    meas = flexible_study(ks)
     g1 = float(example_arm().G(np.zeros(2))[0])
     for k in ks:
         value = float(values[k])
-        c.check(math.isclose(value, meas[k], rel_tol=0.03, abs_tol=1e-6),
-                f"k = {k:g}: mean e_1 = {value:.4g} rad (we measure {meas[k]:.4g}); "
-                f"k e_1 = {k * value:.3g} N m vs G_1 = {g1:.3g} N m",
-                f"k = {k:g}: yours {value:.4g}, we measure {meas[k]:.4g} (mean of e_1 for t >= 1 s)")
+        c.check(math.isclose(value, _flexible_mean(k), rel_tol=0.03, abs_tol=1e-6),
+                f"k = {k:g}: mean e_1 = {value:.4g} rad; k e_1 = {k * value:.3g} N m vs "
+                f"G_1 = {g1:.3g} N m",
+                f"k = {k:g}: {value:.4g} rad is not within 3 % of our run; use "
+                "simulate_flexible_arm(k) and the mean of e[:, 0] for t >= 1 s")
     truth = bool(flexible_joint_poles(ks[-1], 1.0, sensor="link").real.max() < 0)
-    c.check(verdict is truth, f"with link sensing the loop is {'stable' if truth else 'unstable'}",
-            f"'link_sensing_stable' should be {truth}: look at flexible_joint_poles(..., sensor='link')")
+    _verdict(c, verdict, truth, "link_sensing_stable",
+             f"with link sensing the loop is {'stable' if truth else 'unstable'}",
+             "the real parts of flexible_joint_poles(k, 1.0, sensor='link')")
     return c.done()
 
 
@@ -1679,6 +1282,8 @@ def check_4_4_13(case=None, Delta=None, d=None):
         for name in ("q1", "qd1", "qd2", "qdd_d1", "qdd_d2"):
             v[name] *= rng.choice([-1.0, 1.0])
         points.append(v)
+    hints = {"Delta": "Delta = I - M^-1 M_hat (4.4.45)",
+             "d": "d = Delta qdd_d + M^-1 (N - N_hat) with tau_d = 0 (4.4.46)-(4.4.47)"}
     for name, got, k, shape in (("Delta", Delta, 0, (2, 2)), ("d", d, 1, (2, 1))):
         got = sp.Matrix(got)
         if not c.check(got.shape == shape, f"{name} has shape {shape}",
@@ -1698,7 +1303,6 @@ def check_4_4_13(case=None, Delta=None, d=None):
         except (TypeError, ValueError) as exc:
             c.check(False, "", f"{name} could not be evaluated to numbers ({exc})")
             continue
-        hint = "" if not wrong else (f"{name} differs in entries {', '.join(sorted(wrong))}; "
-                                     f"expected {polar_error_dynamics(case)[k].tolist()}")
-        c.check(not wrong, f"{name} is right", hint)
+        c.check(not wrong, f"{name} is right",
+                f"{name} differs in entries {', '.join(sorted(wrong))}: recall {hints[name]}")
     return c.done()
