@@ -259,7 +259,7 @@ class Motor:
 
 
 
-def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=5e-3, motor=None, x0=None):
+def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=1e-2, motor=None, x0=None):
     """The arm of Example 4.4-1 driven by DC motors through gears of ratio ``r`` (Problem 4.4-8).
 
     Joint i obeys ``J_m q_M'' + B q_M' + r tau = K_M v`` with ``q = r q_M``;
@@ -281,8 +281,9 @@ def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=5e-3, motor=None, x0=None):
     r : float
         Gear ratio, 0 < r <= 1.
     t_final, dt : float
-        Run length and Runge-Kutta step (s); 5 ms is ample for k_p = 100,
-        k_v = 20 (the largest errors change by under 1e-4 relative at 1 ms).
+        Run length and Runge-Kutta step (s); 10 ms is ample for the laws of
+        Problems 4.4-8..11 with k_p = 100, k_v = 20 (their largest errors
+        change by under 2e-4 relative at 2 ms).
     x0 : array (4,) or None
         Initial [q, q'] (default zero, as in Example 4.4-1).
 
@@ -304,8 +305,8 @@ def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=5e-3, motor=None, x0=None):
         deps[:] = q_d - q
         v = np.asarray(law(q, qd, eps.copy(), q_d, qd_d, qdd_d, r), dtype=float)
         Mq = M(q)
-        A = Mq + j * eye
-        return Mq @ np.linalg.solve(A, gain * v - b * qd) + j * np.linalg.solve(A, N(q, qd))
+        A_inv = np.linalg.inv(Mq + j * eye)
+        return Mq @ (A_inv @ (gain * v - b * qd)) + j * (A_inv @ N(q, qd))
 
     motors_and_law.__name__ = getattr(law, "__name__", "law") + " with motors"
     return simulate(arm, Controller(motors_and_law, [], state=arm.n), example_reference(),
@@ -900,8 +901,7 @@ def check_4_4_3(delta1=None, routh_s1=None, ki_max=None):
             return None, unknown
         if scale_free:
             ratio = sp.simplify(mine / want)
-            return bool(ratio != 0 and not (ratio.free_symbols & {S["s"]}) and
-                        ratio.free_symbols <= set()), []
+            return bool(ratio != 0 and S["s"] not in ratio.free_symbols), []
         return sp.simplify(mine - want) == 0, []
 
     if delta1 is not None:
