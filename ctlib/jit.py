@@ -355,42 +355,6 @@ def _compile(func, k, python):
                    f"the law {name!r} returns {rtype}, which ctlib cannot use as a torque")
 
 
-_WARMED = []
-
-
-def warm_up(background=True):
-    """Compile a small law once, so that numba's first compilation costs nothing later.
-
-    numba's first compilation in a process costs about a second more than
-    later ones (it sets itself up).  :func:`ctlib.simulate` starts this in a
-    background thread after its first run, so the set-up happens while the
-    student reads, before the first law of their own.  (Not at import: it
-    would hold numba's lock while the course's cached code loads.)
-    """
-    if _WARMED:
-        return _WARMED[0]
-
-    def work():
-        try:
-            def law(t, q, qd, q_d, qd_d, qdd_d, p):
-                A = np.eye(q.shape[0])
-                return A @ (qdd_d + p[1] * (qd_d - qd) + p[0] * (q_d - q)) + np.sin(q)
-            _adapter(law, 7)
-        except Exception:                 # only an optimisation: never a failure
-            pass
-
-    if not background:
-        work()
-        _WARMED.append(None)
-        return None
-    import threading
-
-    thread = threading.Thread(target=work, name="ctlib-numba-warm-up", daemon=True)
-    thread.start()
-    _WARMED.append(thread)
-    return thread
-
-
 # ------------------------------------------------------------ ctlib's own laws
 #: names a law of ctlib.laws may use -> the arm structure's compiled functions
 PRIMITIVES = {"M": "jit_M", "C": "jit_C", "G": "jit_G", "F": "jit_F", "N": "jit_N",

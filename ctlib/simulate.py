@@ -34,7 +34,7 @@ import numpy as np
 
 from .codegen import compiled_loop
 from .controllers import Controller, gains_array
-from .jit import LawError, warm_up
+from .jit import LawError
 from .paths import DesiredPath
 
 #: Status codes of the loop (ctlib/simloop.py)
@@ -763,7 +763,6 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
         finish = ctl.options.get("finish")
         if finish is not None:
             finish(res, arm)
-    warm_up()
     return res
 
 
