@@ -301,3 +301,43 @@ def test_law_numba_cannot_compile_runs_as_python_with_one_warning(arm):
 def test_law_with_a_wrong_signature(arm):
     with pytest.raises(TypeError, match=r"law\(t, q, qd, q_d, qd_d, qdd_d, p\)"):
         ctlib.simulate(arm, lambda t, q: q, BOOK_REF, 0.1)
+
+
+# --- a student's law is kept on disk, and never stale ----------------------------------
+LAW_SCRIPT = """
+import math, sys
+import numpy as np, ctlib
+arm = ctlib.arms.two_link_planar()
+ref = ctlib.paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])
+ID = arm.jit.inverse_dynamics
+KP = float(sys.argv[1])
+
+def my_law(t, q, qd, q_d, qd_d, qdd_d, p):
+    return ID(q, qd, qdd_d + p[0] * (qd_d - qd) + KP * (q_d - q))
+
+res = ctlib.simulate(arm, my_law, ref, 1.0, params=[20.0])
+law = ctlib.controllers.Controller(my_law, [20.0]).prepared(2, 2)
+print(sum(law.compiled.stats.cache_hits.values()), repr(float(res.q[-1, 0])))
+"""
+
+
+def test_a_students_law_is_loaded_from_disk_in_a_new_kernel(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, CTLIB_CACHE_DIR=str(tmp_path / "cache"))
+    script = tmp_path / "student.py"
+    script.write_text(LAW_SCRIPT)
+
+    def run(kp):
+        out = subprocess.run([sys.executable, str(script), str(kp)], env=env, check=True,
+                             capture_output=True, text=True).stdout.split()
+        return int(out[-2]), float(out[-1])
+
+    hits1, q1 = run(100.0)
+    hits2, q2 = run(100.0)
+    hits3, q3 = run(400.0)                     # a changed global: compiled anew, not stale
+    assert hits1 == 0 and hits2 >= 1 and q1 == q2
+    assert hits3 == 0 and q3 != q1
+    assert len(list((tmp_path / "cache").glob("userlaw_*.py"))) == 2
