@@ -1,43 +1,42 @@
-# ctlib/section47.py - helpers, figures, dashboards and checks of notebook 4.7 (Cartesian control)
-"""Section 4.7, Cartesian control: what the notebook ``4.7-cartesian-control`` uses.
+# ctlib/section47.py - set-ups, runs, figures, dashboards and checks of notebook 4.7
+"""Section 4.7, Cartesian control: the course layer of ``4.7-cartesian-control``.
 
-The arm of the section is the two-link planar arm with a1 = a2 = 2 m
-(``ARM_LENGTHS``), the lengths of Example 4.2-1, so that the Example 4.2-1
-circle x = 2 + cos(t)/2, y = 1 + sin(t)/2 (radius up to 2.74 m) lies well
-inside its workspace (r <= 4 m); masses 1 kg, g = 9.8 m/s^2.
+The notebook itself writes the laws of the section -- (4.7.10), (4.7.11),
+(4.7.13) and the orientation error (4.7.19) -- as plain functions
+``tau = law(t, q, qd, y_d, yd_d, ydd_d, p)``.  This module holds what is
+not lesson content: the arm and path of the section, :func:`run` (one
+:func:`ctlib.simulate` call plus the Cartesian outputs of the run), the
+figures, the dashboards (each takes the notebook's laws and returns
+``update, fig, controls``), reference solutions for the assert cells and the
+checks of Problems 4.7-1 to 4.7-3.
 
-Contents
-    derivations: :func:`error_system_derivation` ((4.7.7) -> (4.7.8)),
-    :func:`jdot_qdot_derivation`, :func:`orientation_identity` ((4.7.19) =
-    k sin(phi)), :func:`ct_error_residual`;
-    runs: :func:`run_cartesian`, :func:`run_approach2` (IK + joint CT),
-    :func:`second_order_response`, :func:`pendulum_response`;
-    Cartesian PD-gravity as printed vs with J^T: :func:`pd_gravity_eigenvalues`;
-    singularities: :func:`circle_at_distance`, :func:`condition_along_path`;
-    dashboards: :func:`cartesian_dashboard`, :func:`singularity_dashboard`,
-    :func:`orientation_dashboard` (each returns ``update, fig, controls``);
-    exercises: :func:`check_4_7_1`, :func:`check_4_7_2`, :func:`check_4_7_3`.
+The arm is the two-link planar arm with a1 = a2 = 2 m (``ARM_LENGTHS``), the
+lengths of Example 4.2-1, so that the Example 4.2-1 circle
+x = 2 + cos(t)/2, y = 1 + sin(t)/2 (radius up to 2.74 m) lies inside its
+workspace (r <= 4 m); masses 1 kg, g = 9.8 m/s^2.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
 from . import cartesian, kinematics, paths
 from .arms import three_link_planar, two_link_planar
+from .controllers import Controller
 from .exercises import Checklist
 from .plots import draw_planar_arm
 from .simulate import simulate
 
 __all__ = ["ARM_LENGTHS", "CIRCLE_CENTER", "CIRCLE_RADIUS", "arm", "arm3", "circle",
-           "start_state", "error_system_derivation", "jdot_qdot_derivation", "ct_error_residual",
-           "second_order_response", "run_cartesian", "run_approach2", "joint_result_in_cartesian",
-           "circle_figure", "pd_gravity_eigenvalues", "unstable_fraction", "orientation_identity",
-           "orientation_error_check", "three_link_ik", "pendulum_response", "circle_at_distance",
-           "condition_along_path", "example_4_4_3_workspace_path", "cartesian_dashboard",
+           "start_state", "center_configuration", "run", "run_joint", "second_order_response",
+           "circle_figure", "pd_gravity_eigenvalues", "unstable_fraction", "three_link_ik",
+           "pendulum_response", "orientation_run", "circle_at_distance", "condition_along_path",
+           "condition_figure", "example_4_4_3_workspace_path", "cartesian_dashboard",
            "singularity_dashboard", "orientation_dashboard", "check_4_7_1", "check_4_7_2",
            "check_4_7_3"]
 
@@ -47,6 +46,7 @@ ARM_LENGTHS = (2.0, 2.0)
 CIRCLE_CENTER = (2.0, 1.0)
 CIRCLE_RADIUS = 0.5
 _DIRECTION = np.array(CIRCLE_CENTER) / np.hypot(*CIRCLE_CENTER)
+_LENGTHS3 = (1.0, 1.0, 0.5)
 
 _cache = {}
 
@@ -84,75 +84,88 @@ def start_state(path, offset=0.2, lengths=ARM_LENGTHS, elbow="down"):
     return np.r_[q, 0.0, 0.0]
 
 
+def center_configuration(center=CIRCLE_CENTER):
+    """q* (elbow down) with the hand at the circle's centre: where (4.7.11) inverts J once."""
+    return np.array(kinematics.two_link_ik(*center, *ARM_LENGTHS))
+
+
 # --------------------------------------------------------------------------
-# Derivations
+# Runs
 # --------------------------------------------------------------------------
-def error_system_derivation():
-    """Substitute (4.7.7) into the arm (4.7.1) and return the Cartesian error acceleration.
-
-    Works with non-commuting sympy matrix symbols M, J (n x n) and vectors,
-    so the algebra is the general one.  Returns ``(edd, expected)`` where
-    ``edd = y''_d - y''`` simplified and ``expected = u + J M^-1 tau_d``
-    (4.7.8)-(4.7.9); their difference simplifies to zero.
-    """
-    import sympy as sp
-
-    n = sp.Symbol("n", integer=True, positive=True)
-    M, J = sp.MatrixSymbol("M", n, n), sp.MatrixSymbol("J", n, n)
-    N, tau_d, u = (sp.MatrixSymbol(s, n, 1) for s in ("N", "tau_d", "u"))
-    ydd_d, Jdq = sp.MatrixSymbol("yddot_d", n, 1), sp.MatrixSymbol("Jdot_qdot", n, 1)
-    tau = M * J.I * (ydd_d - Jdq - u) + N                  # (4.7.7)
-    qdd = M.I * (tau - N - tau_d)                           # (4.7.1) solved for q''
-    ydd = J * qdd + Jdq                                     # y'' = J q'' + J' q'
-    edd = sp.expand(ydd_d - ydd).doit()
-    return sp.simplify(edd), u + J * M.I * tau_d
+def _outputs(model, cond_warn, warn):
+    """What a Cartesian run adds to its result: y, y', cond(J) and a warning near singularities."""
+    def finish(res, plant):
+        res.y = plant.fk(res.q)
+        res.yd = np.einsum("kij,kj->ki", plant.jacobian(res.q), res.qd)
+        res.cond = cartesian.condition_numbers(model, res.q)
+        over = np.flatnonzero(~(res.cond <= cond_warn))
+        if over.size:
+            i = int(over[0])
+            text = (f"J nearly singular: cond(J) = {res.cond[i]:.3g} > {cond_warn:g} at "
+                    f"t = {res.t[i]:.3g} s")
+            res.warnings.append(text)
+            if warn:
+                warnings.warn(cartesian.SingularityWarning(text), stacklevel=4)
+    return finish
 
 
-def jdot_qdot_derivation(a1=None, a2=None):
-    """J'(q) q' of the two-link arm by sympy: d/dt (J q') with q'' = 0.
+def run(law, params, path=None, x0=None, t_final=2 * math.pi, dt=0.005, plant=None, model=None,
+        jit=True, warn=False, cond_warn=100.0, label=None):
+    """Run a Cartesian law of the notebook: one :func:`ctlib.simulate` call.
 
-    Returns ``(J, jdot_qdot)`` as sympy matrices in theta1, theta2 and their
-    rates (symbols ``th1, th2, w1, w2``); compare with
-    :func:`ctlib.kinematics.two_link_jdot_qdot`.
-    """
-    import sympy as sp
+    Parameters
+    ----------
+    law : callable
+        ``tau = law(t, q, qd, y_d, yd_d, ydd_d, p)``; the reference it receives
+        is the task-space path (y_d, y_d', y_d'').
+    params : array_like
+        Its parameter vector ``p`` (gains ...).
+    path : callable
+        Task-space path (default: the Example 4.2-1 circle).
+    x0 : array (2n,)
+        Start state (default: :func:`start_state`).
+    plant, model : Arm
+        The real arm and the arm the law was written for (default: the section's arm).
+    jit : bool
+        False runs the same law and loop as plain Python.
+    warn : bool
+        Also issue a :class:`ctlib.cartesian.SingularityWarning` when cond(J) > ``cond_warn``.
 
-    th1, th2, w1, w2 = sp.symbols("theta1 theta2 omega1 omega2", real=True)
-    a1 = sp.Symbol("a1", positive=True) if a1 is None else a1
-    a2 = sp.Symbol("a2", positive=True) if a2 is None else a2
-    h = sp.Matrix([a1 * sp.cos(th1) + a2 * sp.cos(th1 + th2),
-                   a1 * sp.sin(th1) + a2 * sp.sin(th1 + th2)])
-    q, qd = sp.Matrix([th1, th2]), sp.Matrix([w1, w2])
-    J = h.jacobian(q)
-    jdq = (J * qd).jacobian(q) * qd
-    return J, jdq.applyfunc(sp.expand)
-
-
-def ct_error_residual(model=None, kp=100.0, kv=20.0, samples=20, seed=0):
-    """Largest |e''_y + Kv e'_y + Kp e_y| over random states under (4.7.10).
-
-    The plant's accelerations come from ``forward_dynamics`` (a Cholesky
-    solve of M), so this checks the law against the arm independently of
-    the simulator.  Should be round-off (about 1e-12).
+    Returns
+    -------
+    SimulationResult
+        With ``y`` (hand output), ``yd``, ``cond`` (cond J(q(t))) and ``warnings``.
     """
     model = model or arm()
-    rng = np.random.default_rng(seed)
-    path = circle()
-    ctl = cartesian.cartesian_computed_torque(model, path, kp, kv)
-    worst = 0.0
-    for _ in range(samples):
-        t = rng.uniform(0, 2 * math.pi)
-        q = np.array([rng.uniform(-math.pi, math.pi), rng.uniform(0.3, 2.8)])
-        qd = rng.normal(size=2)
-        tau = ctl(t, q, qd, None)
-        qdd = model.forward_dynamics(q, qd, tau)
-        y_d, yd_d, ydd_d = path(t)
-        J = model.jacobian(q)
-        e = y_d - model.fk(q)
-        ed = yd_d - J @ qd
-        edd = ydd_d - (J @ qdd + model.jdot_qdot(q, qd))
-        worst = max(worst, float(np.abs(edd + kv * ed + kp * e).max()))
-    return worst
+    plant = plant or model
+    path = path or circle()
+    x0 = start_state(path) if x0 is None else x0
+    ctl = Controller(law, params, task_space=True, model=model, name=label or law.__name__,
+                     options={"finish": _outputs(model, cond_warn, warn),
+                              "on_linalg_error": " (J is singular: J^-1 does not exist)"})
+    return simulate(plant, ctl, path, t_final, dt=dt, x0=x0, jit=jit)
+
+
+def run_joint(law, params, path=None, x0=None, t_final=2 * math.pi, dt=0.005, plant=None,
+              elbow="down", label=None):
+    """Approach 2: the path through the inverse kinematics, tracked by a joint-space law.
+
+    ``law(t, q, qd, q_d, qd_d, qdd_d, p)`` receives the joint path
+    :func:`ctlib.paths.joint_space` of ``path``; the result carries the hand's
+    Cartesian output ``y`` and the Cartesian path as its reference, like :func:`run`.
+    """
+    model = arm()
+    plant = plant or model
+    path = path or circle()
+    x0 = start_state(path) if x0 is None else x0
+    q_path = paths.joint_space(path, *ARM_LENGTHS, elbow=elbow)
+    sim = simulate(plant, Controller(law, params, name=label or law.__name__), q_path, t_final,
+                   dt=dt, x0=x0)
+    y_d, yd_d, ydd_d = (np.asarray(a, float) for a in path(sim.t))
+    return dataclasses.replace(
+        sim, q_desired=y_d, qd_desired=yd_d, qdd_desired=ydd_d, y=model.fk(sim.q),
+        yd=np.einsum("kij,kj->ki", model.jacobian(sim.q), sim.qd),
+        cond=cartesian.condition_numbers(model, sim.q))
 
 
 def second_order_response(t, e0, ed0, kp, kv):
@@ -184,78 +197,17 @@ def second_order_response(t, e0, ed0, kp, kv):
     return out
 
 
-# --------------------------------------------------------------------------
-# Runs
-# --------------------------------------------------------------------------
-def _gains(omega_n):
-    return omega_n**2, 2.0 * omega_n
-
-
-def run_cartesian(law="ct", omega_n=10.0, path=None, x0=None, t_final=2 * math.pi, dt=0.005,
-                  plant=None, model=None, compiled=True, **options):
-    """Simulate one Cartesian law of Section 4.7 on the section's arm.
-
-    ``law`` in {"ct", "approximate", "pd_gravity"}; gains kp = omega_n^2,
-    kv = 2 omega_n for every coordinate (critical damping, (4.4.22)).
-    ``plant``: the real arm (default: the model); ``options`` go to the
-    controller factory (``inverse``, ``damping``, ``form``, ``q_frozen``).
-    """
-    model = model or arm()
-    plant = plant or model
-    path = path or circle()
-    x0 = start_state(path) if x0 is None else x0
-    kp, kv = _gains(omega_n)
-    if law == "ct":
-        ctl = cartesian.cartesian_computed_torque(model, path, kp, kv, **options)
-    elif law == "approximate":
-        q_frozen = options.pop("q_frozen", None)
-        if q_frozen is None:
-            c = np.asarray(path(0.0)[0], float)[:2]
-            center = getattr(path, "center", c)
-            q_frozen = np.array(kinematics.two_link_ik(*center, *ARM_LENGTHS))
-        ctl = cartesian.approximate_cartesian_computed_torque(model, path, kp, kv, q_frozen, **options)
-    elif law == "pd_gravity":
-        ctl = cartesian.cartesian_pd_gravity(model, path, kp, kv, **options)
-    else:
-        raise ValueError(f"law must be 'ct', 'approximate' or 'pd_gravity', not {law!r}")
-    return cartesian.simulate_cartesian(plant, ctl, t_final, dt, x0, compiled=compiled)
-
-
-def joint_result_in_cartesian(model, sim, path, label=""):
-    """A joint-space :class:`ctlib.SimulationResult` seen in Cartesian space."""
-    y_d, yd_d, ydd_d = (np.asarray(a, float) for a in path(sim.t))
-    return dataclasses.replace(
-        sim, q_desired=y_d, qd_desired=yd_d, qdd_desired=ydd_d, y=model.fk(sim.q),
-        yd=np.einsum("kij,kj->ki", model.jacobian(sim.q), sim.qd),
-        cond=cartesian.condition_numbers(model, sim.q), controller=label or sim.controller)
-
-
-def run_approach2(omega_n=10.0, path=None, x0=None, t_final=2 * math.pi, dt=0.005, plant=None,
-                  elbow="down"):
-    """Approach 2 of Section 4.7: the circle through the IK, then joint-space PD CT (4.4.14).
-
-    Returns a :class:`ctlib.cartesian.CartesianResult` (hand error in m).
-    """
-    from .controllers import computed_torque
-
-    model = arm()
-    plant = plant or model
-    path = path or circle()
-    x0 = start_state(path) if x0 is None else x0
-    kp, kv = _gains(omega_n)
-    q_path = paths.joint_space(path, *ARM_LENGTHS, elbow=elbow)
-    sim = simulate(plant, computed_torque(model, kp, kv), q_path, t_final, dt=dt, x0=x0)
-    return joint_result_in_cartesian(model, sim, path, "approach 2: IK + joint-space CT (4.4.14)")
-
-
-def circle_figure(results, path=None, title="hand paths"):
+def circle_figure(results, path=None, title="hand paths", separate=()):
     """x-y plane (desired circle and hand paths) and |p_d - p| on a log scale.
 
-    ``results``: list of :class:`~ctlib.cartesian.CartesianResult`.
+    ``results``: :class:`ctlib.SimulationResult` of Cartesian runs.  Runs in
+    ``separate`` (e.g. one that drifts far off) get a third panel of their
+    own, with its own scale, so they do not hide the others.
     """
     path = path or circle()
-    fig = Figure(figsize=(10, 4.2), layout="constrained")
-    ax_xy, ax_e = fig.subplots(1, 2)
+    fig = Figure(figsize=(13 if separate else 10, 4.2), layout="constrained")
+    axes = fig.subplots(1, 3 if separate else 2)
+    ax_xy, ax_e = axes[0], axes[1]
     tt = np.linspace(0, 2 * math.pi, 400)
     p = path(tt)[0]
     ax_xy.plot(p[:, 0], p[:, 1], "k--", lw=1, label="desired circle (cf. Figure 4.2.2)")
@@ -263,7 +215,7 @@ def circle_figure(results, path=None, title="hand paths"):
         ax_xy.plot(res.y[:, 0], res.y[:, 1], lw=1.3, label=res.label)
         ax_e.semilogy(res.t, np.maximum(res.position_error(), 1e-16), lw=1.3, label=res.label)
     ax_xy.plot(*results[0].y[0, :2], "ko", ms=4)
-    lo, hi = p.min(axis=0) - 0.4, p.max(axis=0) + 0.4     # runs that leave the circle leave the view
+    lo, hi = p.min(axis=0) - 0.4, p.max(axis=0) + 0.4
     ax_xy.set_xlim(lo[0], hi[0])
     ax_xy.set_ylim(lo[1], hi[1])
     ax_xy.set_aspect("equal")
@@ -274,7 +226,19 @@ def circle_figure(results, path=None, title="hand paths"):
     ax_e.set_xlabel("time t (s)")
     ax_e.set_ylabel("hand error |p_d - p| (m)")
     ax_e.grid(True, alpha=0.3)
-    ax_e.legend(fontsize=7)
+    ax_e.legend(fontsize=7, loc="lower left")
+    if separate:
+        ax_s = axes[2]
+        ax_s.plot(p[:, 0], p[:, 1], "k--", lw=1, label="desired circle")
+        for res in separate:
+            ax_s.plot(res.y[:, 0], res.y[:, 1], lw=1.3, color="tab:red", label=res.label)
+            ax_s.plot(*res.y[-1, :2], "o", color="tab:red", ms=4)
+        ax_s.set_aspect("equal", adjustable="datalim")
+        ax_s.set_xlabel("x (m)")
+        ax_s.set_ylabel("y (m)")
+        ax_s.set_title("own panel, own scale (dot: end of the run)", fontsize=9)
+        ax_s.legend(fontsize=7, loc="best")
+        ax_s.grid(True, alpha=0.3)
     return fig
 
 
@@ -313,47 +277,9 @@ def unstable_fraction(kp=100.0, kv=20.0, form="identity", model=None, grid=(73, 
 
 
 # --------------------------------------------------------------------------
-# Orientation error (4.7.14)-(4.7.19)
+# Orientation: the three-link arm
 # --------------------------------------------------------------------------
-def orientation_identity():
-    """Sympy: 1/2 (n x n_d + o x o_d + a x a_d) for R = I and R_d = Rot(k, phi).
-
-    Returns ``(e_o, k sin(phi))`` as sympy column vectors, with the unit axis
-    k = (kx, ky, kz) and Rodrigues' formula for Rot(k, phi); ``e_o`` is
-    already simplified, so the two print the same.
-    """
-    import sympy as sp
-
-    kx, ky, kz, phi = sp.symbols("k_x k_y k_z phi", real=True)
-    k = sp.Matrix([kx, ky, kz])
-    K = sp.Matrix([[0, -kz, ky], [kz, 0, -kx], [-ky, kx, 0]])
-    Rd = sp.cos(phi) * sp.eye(3) + sp.sin(phi) * K + (1 - sp.cos(phi)) * k * k.T
-    R = sp.eye(3)
-    e_o = sp.zeros(3, 1)
-    for i in range(3):
-        e_o += R[:, i].cross(Rd[:, i]) / 2
-    return sp.simplify(e_o), k * sp.sin(phi)
-
-
-def orientation_error_check(samples=2000, max_angle=math.pi / 2, seed=0):
-    """Largest |e_o - k sin(phi)| over random R, axes k and angles |phi| <= max_angle.
-
-    R_d = rotation_about(k, phi) @ R: a rotation by phi about the base-frame
-    axis k takes R into R_d, and (4.7.19) should give k sin(phi).  Also
-    returns the largest |phi - axis_angle(R_d R^T)| to show the angle is
-    recovered only while phi <= pi.
-    """
-    rng = np.random.default_rng(seed)
-    k = rng.normal(size=(samples, 3))
-    k /= np.linalg.norm(k, axis=1, keepdims=True)
-    phi = rng.uniform(-max_angle, max_angle, samples)
-    R = kinematics.rotation_about(rng.normal(size=(samples, 3)), rng.uniform(0, math.pi, samples))
-    R_d = kinematics.rotation_about(k, phi) @ R
-    e_o = kinematics.orientation_error(R, R_d)
-    return float(np.abs(e_o - k * np.sin(phi)[:, None]).max())
-
-
-def three_link_ik(x, y, phi, lengths=(1.0, 1.0, 0.5), elbow="down"):
+def three_link_ik(x, y, phi, lengths=_LENGTHS3, elbow="down"):
     """Joint angles of the three-link planar arm with its hand at (x, y) and last link at angle phi."""
     a1, a2, a3 = lengths
     wx, wy = x - a3 * math.cos(phi), y - a3 * math.sin(phi)
@@ -377,6 +303,24 @@ def pendulum_response(t, phi0, kp, kv, orientation="sin"):
     return sol.y[0]
 
 
+ORIENTATION_CHOICES = {"e_o = sin(phi_d - phi), (4.7.19)": "sin", "e_o = phi_d - phi (angle)": "angle"}
+ORIENTATION_SET_POINT = (1.2, 0.6, 0.5)        # x (m), y (m), phi (rad)
+
+
+def orientation_run(law, phi0_deg, orientation="sin", omega_n=5.0, t_final=4.0, dt=0.005):
+    """Three-link arm held at (x, y) while turning its last link back by ``phi0_deg``.
+
+    ``law(t, q, qd, y_d, yd_d, ydd_d, p)`` is the notebook's (x, y, phi)
+    Cartesian CT with ``p = [kp, kv, 1 for e_o = sin(phi_d - phi) or 0 for
+    the angle]``; kp = omega_n^2, kv = 2 omega_n.
+    """
+    x, y, phi = ORIENTATION_SET_POINT
+    q0 = three_link_ik(x, y, phi - math.radians(phi0_deg), elbow="up")
+    path = cartesian.stack_paths(paths.constant([x, y]), paths.constant(phi))
+    p = [omega_n**2, 2 * omega_n, 1.0 if orientation == "sin" else 0.0]
+    return run(law, p, path, np.r_[q0, 0.0, 0.0, 0.0], t_final, dt, model=arm3())
+
+
 # --------------------------------------------------------------------------
 # Singularities
 # --------------------------------------------------------------------------
@@ -397,14 +341,31 @@ def condition_along_path(path, t, lengths=ARM_LENGTHS, elbow="down"):
     return out
 
 
+def condition_figure(distances, t):
+    """cond J along the circle for several centre distances, on a log axis with plain ticks."""
+    fig = Figure(figsize=(8, 3.2), layout="constrained")
+    ax = fig.subplots()
+    for d in distances:
+        ax.semilogy(t, condition_along_path(circle_at_distance(d), t),
+                    label=f"centre at {d} m (max r = {d + 0.5:.2f} m)")
+    ax.yaxis.set_major_locator(FixedLocator([1, 2, 5, 10, 20, 50, 100, 200, 500]))
+    ax.yaxis.set_major_formatter(ScalarFormatter())
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("cond J along the circle (1)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    return fig
+
+
 # --------------------------------------------------------------------------
 # Problem 4.7-3: Example 4.4-3 in workspace coordinates
 # --------------------------------------------------------------------------
 def example_4_4_3_workspace_path():
     """(arm, path): the Example 4.4-1/4.4-3 arm (a1 = a2 = 1 m) and y_d = h(q_d).
 
-    q_d = (0.1 sin(pi t), 0.1 cos(pi t)) rad; its image passes through the
-    stretched, singular configuration theta2 = 0 at t = 0.5, 1.5, 2.5, ... s.
+    q_d = (0.1 sin(pi t), 0.1 cos(pi t)) rad, mapped to the workspace through
+    the forward kinematics (:func:`ctlib.cartesian.cartesian_image`).
     """
     model = two_link_planar()
     q_path = paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])
@@ -427,7 +388,8 @@ def _xy_figure(boundary=None):
                 label=f"workspace edge r = {boundary:g} m")
     (actual,) = ax.plot([], [], color="tab:blue", lw=1.6, label="hand")
     (desired,) = ax.plot([], [], "k--", lw=1, label="desired", zorder=3)
-    arm_line = draw_planar_arm(ax, np.zeros(2), ARM_LENGTHS, color="tab:orange", alpha=0.7)
+    arm_line = draw_planar_arm(ax, np.zeros(2), ARM_LENGTHS, color="tab:orange", alpha=0.7,
+                               label="arm at the end")
     ax.legend(fontsize=7, loc="lower left")
     return fig, axd, desired, actual, arm_line
 
@@ -439,13 +401,27 @@ LAW_CHOICES = {"Cartesian CT (4.7.10)": "ct",
                "Cartesian PD-gravity as printed, C_hat = I": "pd_identity"}
 
 
-def cartesian_dashboard():
-    """Cartesian CT and its relatives tracking the circle; returns ``(update, fig, controls)``.
+def _law_params(law, omega_n):
+    """The parameter vector p of each notebook law for gains kp = omega_n^2, kv = 2 omega_n."""
+    kp, kv = omega_n**2, 2.0 * omega_n
+    if law == "approximate":
+        return [kp, kv, *np.linalg.inv(arm().jacobian(center_configuration())).ravel()]
+    if law in ("pd_gravity", "pd_identity"):
+        return [kp, kv, 1.0 if law == "pd_gravity" else 0.0]
+    return [kp, kv]
 
-    ``update(law, omega_n, radius, offset, payload)``: the law, the Cartesian
-    (or joint) PD gains kp = omega_n^2, kv = 2 omega_n, the circle radius
-    (m), the initial hand offset below the circle (m) and the payload added
-    to m2 in the plant only (kg).  One period (2 pi s), RK4 with dt = 5 ms.
+
+def cartesian_dashboard(laws):
+    """The notebook's laws tracking the circle; returns ``(update, fig, controls)``.
+
+    ``laws``: dict with the notebook's functions under ``"ct"`` (4.7.10),
+    ``"joint"`` (joint-space CT for approach 2), ``"approximate"`` (4.7.11),
+    ``"pd_gravity"`` (4.7.13; ``p[2]`` = 1 for J^T, 0 as printed).
+    ``update(law, omega_n, radius, offset, payload)``: which law (the keys
+    above, or ``"pd_identity"`` for PD-gravity as printed), the gains
+    kp = omega_n^2, kv = 2 omega_n in ``p``, the circle radius (m), the
+    initial hand offset below the circle (m) and the payload added to m2 in
+    the plant only (kg).  One period (2 pi s), RK4 with dt = 5 ms.
     """
     fig, axd, desired, actual, arm_line = _xy_figure()
     ax_e, ax_t = axd["top"], axd["bottom"]
@@ -465,15 +441,16 @@ def cartesian_dashboard():
         path = circle(radius=radius)
         plant = arm(m2=1.0 + payload) if payload else arm()
         x0 = start_state(path, offset)
+        p = _law_params(law, omega_n)
+        names = {v: k for k, v in LAW_CHOICES.items()}
         if law == "joint":
-            res = run_approach2(omega_n, path, x0, plant=plant)
-        elif law == "pd_identity":
-            res = run_cartesian("pd_gravity", omega_n, path, x0, plant=plant, form="identity")
+            res = run_joint(laws["joint"], p, path, x0, plant=plant, label=names[law])
         else:
-            res = run_cartesian(law, omega_n, path, x0, plant=plant)
+            fn = laws["pd_gravity" if law == "pd_identity" else law]
+            res = run(fn, p, path, x0, plant=plant, label=names[law])
         tt = np.linspace(0, 2 * math.pi, 300)
-        p = path(tt)[0]
-        desired.set_data(p[:, 0], p[:, 1])
+        pts = path(tt)[0]
+        desired.set_data(pts[:, 0], pts[:, 1])
         actual.set_data(res.y[:, 0], res.y[:, 1])
         draw_planar_arm(axd["xy"], res.q[-1], ARM_LENGTHS, line=arm_line)
         err_line.set_data(res.t, np.maximum(res.position_error(), 1e-12))
@@ -483,8 +460,7 @@ def cartesian_dashboard():
             ax.relim()
             ax.autoscale_view()
         ax_e.set_title(res.label, fontsize=9, color="k")
-        after = res.max_position_error(2.0)
-        text = (f"{res.label}: max |p_d - p| for t >= 2 s = {after:.3g} m; "
+        text = (f"{res.label}: max |p_d - p| for t >= 2 s = {res.max_position_error(2.0):.3g} m; "
                 f"peak |tau| = {res.peak_torque():.4g} N m")
         return text + ("; " + res.message() if res.message() else "")
 
@@ -500,19 +476,21 @@ INVERSE_CHOICES = {"exact J^-1": "exact", "damped least squares": "damped",
                    "PD-gravity with J^T (no inverse)": "transpose"}
 
 
-def singularity_dashboard():
+def singularity_dashboard(laws):
     """The circle moved toward the workspace edge; returns ``(update, fig, controls)``.
 
+    ``laws``: the notebook's functions under ``"exact"`` (4.7.10, p = [kp, kv]),
+    ``"damped"`` (damped least squares, p = [kp, kv, lambda]) and
+    ``"transpose"`` (PD-gravity, p = [kp, kv, 1]).
     ``update(distance, inverse, damping, omega_n)``: the centre's distance from
     the base (m; the default 2.24 m is Example 4.2-1, 3.5 m makes the circle
-    touch the edge r = 4 m), J^-1, the damped least-squares inverse with
-    ``damping`` lambda (m), or PD-gravity with J^T.
+    touch the edge r = 4 m), which law, lambda (m) and the gains.
     """
     fig, axd, desired, actual, arm_line = _xy_figure(boundary=sum(ARM_LENGTHS))
     ax_c, ax_t = axd["top"], axd["bottom"]
     (cond_line,) = ax_c.semilogy([0, 1], [1, 1], lw=1.3, label="cond J(q(t)) in the run")
     (cond_path,) = ax_c.semilogy([0, 1], [1, 1], "k--", lw=1, label="cond J along the circle (IK)")
-    ax_c.set_ylabel(f"cond J (clipped at {COND_CLIP:.0e})")
+    ax_c.set_ylabel(f"cond J (1; clipped at {COND_CLIP:.0e})", fontsize=8)
     ax_c.grid(True, alpha=0.3)
     ax_c.legend(fontsize=7, loc="upper right")
     tau_lines = [ax_t.plot([], [], lw=1.2, label=f"$\\tau_{i + 1}$")[0] for i in range(2)]
@@ -524,16 +502,17 @@ def singularity_dashboard():
     axd["xy"].set_xlim(-0.5, 4.5)
     axd["xy"].set_ylim(-0.5, 3.0)
     t_full = np.arange(0, 2 * math.pi, 0.005)
+    names = {v: k for k, v in INVERSE_CHOICES.items()}
 
     def update(distance=2.24, inverse="exact", damping=0.1, omega_n=10.0):
         path = circle_at_distance(distance)
         x0 = start_state(path, 0.0)
-        if inverse == "transpose":
-            res = run_cartesian("pd_gravity", omega_n, path, x0)
-        else:
-            res = run_cartesian("ct", omega_n, path, x0, inverse=inverse, damping=damping)
-        p = path(t_full)[0]
-        desired.set_data(p[:, 0], p[:, 1])
+        kp, kv = omega_n**2, 2.0 * omega_n
+        p = {"exact": [kp, kv], "damped": [kp, kv, damping], "transpose": [kp, kv, 1.0]}[inverse]
+        label = names[inverse] + (f" (lambda = {damping:g} m)" if inverse == "damped" else "")
+        res = run(laws[inverse], p, path, x0, label=label)
+        pts = path(t_full)[0]
+        desired.set_data(pts[:, 0], pts[:, 1])
         actual.set_data(res.y[:, 0], res.y[:, 1])
         draw_planar_arm(axd["xy"], res.q[-1], ARM_LENGTHS, line=arm_line)
         cond_line.set_data(res.t, np.minimum(res.cond, COND_CLIP))
@@ -559,36 +538,23 @@ def singularity_dashboard():
     return update, fig, controls
 
 
-ORIENTATION_CHOICES = {"e_o = sin(phi_d - phi), (4.7.19)": "sin", "e_o = phi_d - phi (angle)": "angle"}
-ORIENTATION_SET_POINT = (1.2, 0.6, 0.5)        # x (m), y (m), phi (rad)
+def orientation_dashboard(law):
+    """Orientation error (4.7.19) in closed loop; returns ``(update, fig, controls)``.
 
-
-def orientation_run(phi0_deg, orientation="sin", omega_n=5.0, t_final=4.0, dt=0.005):
-    """Three-link arm held at (x, y) while turning its last link back by phi0 (Cartesian CT)."""
-    x, y, phi = ORIENTATION_SET_POINT
-    q0 = three_link_ik(x, y, phi - math.radians(phi0_deg), elbow="up")
-    path = cartesian.stack_paths(paths.constant([x, y]), paths.constant(phi))
-    kp, kv = _gains(omega_n)
-    ctl = cartesian.cartesian_computed_torque(arm3(), path, kp, kv, orientation=orientation)
-    return cartesian.simulate_cartesian(arm3(), ctl, t_final, dt, np.r_[q0, 0.0, 0.0, 0.0])
-
-
-def orientation_dashboard():
-    """Orientation error of (4.7.19) in closed loop; returns ``(update, fig, controls)``.
-
+    ``law``: the notebook's (x, y, phi) Cartesian CT (see :func:`orientation_run`).
     ``update(phi0_deg, error, omega_n)``: the initial orientation error (deg),
-    which error the controller uses, and the gains kp = omega_n^2, kv =
-    2 omega_n.  The hand position is held; only the last link's angle moves.
+    which error the law uses, and the gains kp = omega_n^2, kv = 2 omega_n.
+    The hand position is held; only the last link's angle moves.
     """
     fig = Figure(figsize=(10, 3.6), layout="constrained")
     ax_arm, ax_phi = fig.subplots(1, 2, width_ratios=[1.0, 1.6])
     ax_arm.set_xlim(-0.4, 2.0)
     ax_arm.set_ylim(-0.4, 1.9)
-    start = draw_planar_arm(ax_arm, np.zeros(3), (1.0, 1.0, 0.5), color="0.6")
-    end = draw_planar_arm(ax_arm, np.zeros(3), (1.0, 1.0, 0.5), color="tab:orange")
-    ax_arm.set_title("grey: start, orange: end", fontsize=9)
+    start = draw_planar_arm(ax_arm, np.zeros(3), _LENGTHS3, color="0.6", label="start")
+    end = draw_planar_arm(ax_arm, np.zeros(3), _LENGTHS3, color="tab:orange", label="end of the run")
+    ax_arm.legend(fontsize=7, loc="upper left")
     (phi_line,) = ax_phi.plot([], [], lw=1.4, label="$\\phi_d - \\phi$ (deg)")
-    (eo_line,) = ax_phi.plot([], [], lw=1.2, ls="--", label="$e_o$ the controller sees (x 57.3, deg)")
+    (eo_line,) = ax_phi.plot([], [], lw=1.2, ls="--", label="$e_o$ the law sees (x 57.3, deg)")
     ax_phi.axhline(0, color="0.5", lw=0.8)
     ax_phi.set_xlabel("time t (s)")
     ax_phi.set_ylabel("orientation error (deg)")
@@ -596,14 +562,15 @@ def orientation_dashboard():
     ax_phi.legend(fontsize=7, loc="upper right")
 
     def update(phi0_deg=150.0, error="sin", omega_n=5.0):
-        res = orientation_run(phi0_deg, error, omega_n)
+        res = orientation_run(law, phi0_deg, error, omega_n)
         dphi = np.degrees(res.orientation_angle_error())
         if phi0_deg >= 180.0:                    # wrapping puts +180 at -180: keep it readable
             dphi = np.where(dphi < -179.0, dphi + 360.0, dphi)
+        e_o = np.sin(np.radians(dphi)) if error == "sin" else np.radians(dphi)
         phi_line.set_data(res.t, dphi)
-        eo_line.set_data(res.t, np.degrees(res.e[:, 2]))
-        draw_planar_arm(ax_arm, res.q[0], (1.0, 1.0, 0.5), line=start)
-        draw_planar_arm(ax_arm, res.q[-1], (1.0, 1.0, 0.5), line=end)
+        eo_line.set_data(res.t, np.degrees(e_o))
+        draw_planar_arm(ax_arm, res.q[0], _LENGTHS3, line=start)
+        draw_planar_arm(ax_arm, res.q[-1], _LENGTHS3, line=end)
         ax_phi.relim()
         ax_phi.autoscale_view()
         small = np.flatnonzero(np.abs(dphi) > 5.0)
@@ -629,9 +596,13 @@ def _states(n_samples, seed):
         yield q, rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
 
 
-def _not_done(c, answer, what):
-    return c.check(answer is not None and answer is not Ellipsis, "answer given",
-                   f"not done yet: replace None with {what}")
+def _not_done(title, answer, what, show):
+    """True (after printing one line) when the exercise has no answer yet."""
+    if answer is None or answer is Ellipsis:
+        if show:
+            print(f"{title}: not done yet -- replace None with {what}")
+        return True
+    return False
 
 
 def check_4_7_1(cartesian_dynamics, show=True):
@@ -644,9 +615,10 @@ def check_4_7_1(cartesian_dynamics, show=True):
     Cartesian CT designed on them, ``F = M_y (y''_d + v) + N_y``, gives
     the torque of (4.7.10).
     """
+    if _not_done("Problem 4.7-1", cartesian_dynamics,
+                 "a function cartesian_dynamics(M, N, J, Jdot_qdot)", show):
+        return False
     c = Checklist("Problem 4.7-1")
-    if not _not_done(c, cartesian_dynamics, "a function cartesian_dynamics(M, N, J, Jdot_qdot)"):
-        return c.done(show)
     model = arm()
     ok_M = ok_N = ok_sym = ok_tau = True
     err = ""
@@ -687,10 +659,10 @@ def check_4_7_2(error_acceleration, show=True):
     applied to ``M q'' + N + tau_d = tau``.  Compared with the accelerations
     of the arm (forward dynamics) for a model with the wrong payload.
     """
+    if _not_done("Problem 4.7-2", error_acceleration, "a function error_acceleration(J, "
+                 "Jdot_qdot, M, N, C_hat, N_hat, ydd_d, u, tau_d)", show):
+        return False
     c = Checklist("Problem 4.7-2")
-    if not _not_done(c, error_acceleration, "a function error_acceleration(J, Jdot_qdot, M, N, "
-                                            "C_hat, N_hat, ydd_d, u, tau_d)"):
-        return c.done(show)
     plant, model = arm(m2=2.0, fv1=0.3, fv2=0.3), arm()
     exact_ok = approx_ok = True
     err = ""
@@ -735,9 +707,10 @@ def check_4_7_3(answer, show=True):
     the same interval; and ``"touch_times"``: the times in [0, 4] s at which y_d
     touches the edge of the workspace (r = a1 + a2).
     """
+    if _not_done("Problem 4.7-3", answer, 'a dict {"kp": ..., "kv": ..., "touch_times": [...]}',
+                 show):
+        return False
     c = Checklist("Problem 4.7-3")
-    if not _not_done(c, answer, 'a dict {"kp": ..., "kv": ..., "touch_times": [...]}'):
-        return c.done(show)
     if not isinstance(answer, dict) or not {"kp", "kv", "touch_times"} <= set(answer):
         c.check(False, "", 'the answer should be a dict with keys "kp", "kv", "touch_times"')
         return c.done(show)
