@@ -1,37 +1,100 @@
 # test_section47.py - tests of ctlib.section47 (notebook 4.7, Cartesian control)
-"""Derivations, runs, dashboards and exercise checks of Section 4.7."""
+"""Runs, figures, dashboards and exercise checks of Section 4.7, driven by laws written as
+in the notebook (and checked against the library's separately written laws)."""
 import math
 import re
 import time
 
 import numpy as np
 import pytest
-import sympy as sp
 
 import ctlib
 from ctlib import cartesian, kinematics
 from ctlib import section47 as s47
 
-
-# --- derivations -----------------------------------------------------------------------
-
-def test_error_system_derivation_is_4_7_8():
-    edd, expected = s47.error_system_derivation()
-    assert str(edd) == str(expected) == "J*M**(-1)*tau_d + u"
-
-
-def test_jdot_qdot_derivation_matches_kinematics():
-    _, jdq = s47.jdot_qdot_derivation()
-    f = sp.lambdify(sp.symbols("theta1 theta2 omega1 omega2 a1 a2", real=True), jdq)
-    rng = np.random.default_rng(0)
-    for _ in range(5):
-        q, qd = rng.normal(size=2), rng.normal(size=2)
-        np.testing.assert_allclose(np.ravel(f(*q, *qd, 2.0, 1.5)),
-                                   kinematics.two_link_jdot_qdot(q, qd, 2.0, 1.5), atol=1e-12)
+ARM = s47.arm()
+fk, Jac, Jdot_qd, G = ARM.jit.fk, ARM.jit.J, ARM.jit.Jdot_qd, ARM.jit.G
+inverse_dynamics = ARM.jit.inverse_dynamics
+ARM3 = s47.arm3()
+fk3, Jac3, Jdot_qd3, inverse_dynamics3 = ARM3.jit.fk, ARM3.jit.J, ARM3.jit.Jdot_qd, ARM3.jit.inverse_dynamics
 
 
-def test_ct_error_residual_is_round_off():
-    assert s47.ct_error_residual(samples=10) < 1e-9
+# --- the notebook's laws ------------------------------------------------------------------
+def cartesian_ct(t, q, qd, y_d, yd_d, ydd_d, p):
+    J = Jac(q)
+    a = ydd_d - Jdot_qd(q, qd) + p[1] * (yd_d - J @ qd) + p[0] * (y_d - fk(q))
+    return inverse_dynamics(q, qd, np.linalg.solve(J, a))
+
+
+def joint_ct(t, q, qd, q_d, qd_d, qdd_d, p):
+    return inverse_dynamics(q, qd, qdd_d + p[1] * (qd_d - qd) + p[0] * (q_d - q))
+
+
+def approximate_cartesian_ct(t, q, qd, y_d, yd_d, ydd_d, p):
+    J_star_inv = np.ascontiguousarray(p[2:6]).reshape((2, 2))
+    a = ydd_d - Jdot_qd(q, qd) + p[1] * (yd_d - Jac(q) @ qd) + p[0] * (y_d - fk(q))
+    return inverse_dynamics(q, qd, J_star_inv @ a)
+
+
+def cartesian_pd_gravity(t, q, qd, y_d, yd_d, ydd_d, p):
+    J = Jac(q)
+    force = p[1] * (yd_d - J @ qd) + p[0] * (y_d - fk(q))
+    if p[2] == 1.0:
+        return J.T @ force + G(q)
+    return force + G(q)
+
+
+def damped_cartesian_ct(t, q, qd, y_d, yd_d, ydd_d, p):
+    J = Jac(q)
+    a = ydd_d - Jdot_qd(q, qd) + p[1] * (yd_d - J @ qd) + p[0] * (y_d - fk(q))
+    return inverse_dynamics(q, qd, J.T @ np.linalg.solve(J @ J.T + p[2] ** 2 * np.eye(2), a))
+
+
+def cartesian_ct_xyphi(t, q, qd, y_d, yd_d, ydd_d, p):
+    J = Jac3(q)
+    e = y_d - fk3(q)
+    if p[2] == 1.0:
+        e[2] = np.sin(e[2])
+    else:
+        e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
+    a = ydd_d - Jdot_qd3(q, qd) + p[1] * (yd_d - J @ qd) + p[0] * e
+    return inverse_dynamics3(q, qd, np.linalg.solve(J, a))
+
+
+LAWS = {"ct": cartesian_ct, "joint": joint_ct, "approximate": approximate_cartesian_ct,
+        "pd_gravity": cartesian_pd_gravity}
+P_APPROX = [100.0, 20.0, *np.linalg.inv(ARM.jacobian(s47.center_configuration())).ravel()]
+
+
+def test_notebook_laws_equal_the_library_laws():
+    path, rng = s47.circle(), np.random.default_rng(3)
+    q_star = s47.center_configuration()
+    pairs = [(cartesian_ct, [100.0, 20.0], ctlib.controllers.cartesian_computed_torque(ARM, 100.0, 20.0)),
+             (approximate_cartesian_ct, P_APPROX,
+              cartesian.approximate_cartesian_computed_torque(ARM, path, 100.0, 20.0, q_star)),
+             (cartesian_pd_gravity, [100.0, 20.0, 1.0], cartesian.cartesian_pd_gravity(ARM, path, 100.0, 20.0)),
+             (cartesian_pd_gravity, [100.0, 20.0, 0.0],
+              cartesian.cartesian_pd_gravity(ARM, path, 100.0, 20.0, form="identity")),
+             (damped_cartesian_ct, [100.0, 20.0, 0.1],
+              cartesian.cartesian_computed_torque(ARM, path, 100.0, 20.0, inverse="damped", damping=0.1))]
+    for law, p, ctl in pairs:
+        for _ in range(5):
+            t, q, qd = rng.uniform(0, 6), np.array([rng.uniform(-3, 3), rng.uniform(0.3, 2.8)]), rng.normal(size=2)
+            np.testing.assert_allclose(law(t, q, qd, *path(t), np.array(p)), ctl.torque(t, q, qd, path(t)),
+                                       rtol=1e-10, atol=1e-10)
+    path3 = cartesian.stack_paths(ctlib.paths.circle((1.2, 0.8), 0.3), ctlib.paths.constant(0.5))
+    for flag, kind in ((1.0, "sin"), (0.0, "angle")):
+        ctl = cartesian.cartesian_computed_torque(ARM3, path3, 100.0, 20.0, orientation=kind)
+        for _ in range(5):
+            t, q, qd = rng.uniform(0, 6), rng.uniform(-1, 1, 3) + [0, 1.0, 0], rng.normal(size=3)
+            np.testing.assert_allclose(cartesian_ct_xyphi(t, q, qd, *path3(t), np.array([100.0, 20.0, flag])),
+                                       ctl.torque(t, q, qd, path3(t)), rtol=1e-10, atol=1e-10)
+
+
+def test_three_link_ik_round_trip():
+    for x, y, phi, elbow in [(1.2, 0.6, 0.5, "up"), (1.5, 0.6, 0.2, "down"), (0.4, 1.3, 2.0, "up")]:
+        q = s47.three_link_ik(x, y, phi, elbow=elbow)
+        np.testing.assert_allclose(ARM3.fk(q), [x, y, phi], atol=1e-12)
 
 
 @pytest.mark.parametrize("kp, kv", [(100.0, 20.0), (100.0, 6.0), (100.0, 30.0)])
@@ -45,47 +108,34 @@ def test_second_order_response_against_the_matrix_exponential(kp, kv):
     np.testing.assert_allclose(got, want, atol=1e-12)
 
 
-def test_orientation_identity_and_numeric_check():
-    e_o, k_sin = s47.orientation_identity()
-    assert sp.simplify(e_o - k_sin) == sp.zeros(3, 1)
-    assert s47.orientation_error_check(samples=500) < 1e-12
-
-
-def test_three_link_ik_round_trip():
-    arm3 = s47.arm3()
-    for x, y, phi, elbow in [(1.2, 0.6, 0.5, "up"), (1.5, 0.6, 0.2, "down"), (0.4, 1.3, 2.0, "up")]:
-        q = s47.three_link_ik(x, y, phi, elbow=elbow)
-        np.testing.assert_allclose(arm3.fk(q), [x, y, phi], atol=1e-12)
-
-
 # --- runs --------------------------------------------------------------------------------
-
 def test_cartesian_ct_and_approach_2_track_the_circle():
     path = s47.circle()
     x0 = s47.start_state(path)
-    np.testing.assert_allclose(s47.arm().fk(x0[:2]), [2.5, 0.8], atol=1e-12)
-    res = s47.run_cartesian("ct", path=path, x0=x0)
+    np.testing.assert_allclose(ARM.fk(x0[:2]), [2.5, 0.8], atol=1e-12)
+    res = s47.run(cartesian_ct, [100.0, 20.0], path, x0)
+    assert res.compiled
     e_exact = s47.second_order_response(res.t, [0.0, 0.2], [0.0, 0.5], 100.0, 20.0)
     assert np.abs(res.e - e_exact).max() < 1e-6
     assert res.max_position_error(2.0) < 1e-6
-    joint = s47.run_approach2(path=path, x0=x0)
+    np.testing.assert_allclose(res.y, ARM.fk(res.q))
+    joint = s47.run_joint(joint_ct, [100.0, 20.0], path, x0)
     assert joint.ok and joint.max_position_error(2.0) < 1e-6
     assert joint.position_error()[0] == pytest.approx(0.2, abs=1e-12)
+    np.testing.assert_allclose(joint.y, ARM.fk(joint.q))
 
 
 def test_approximate_and_pd_gravity_laws():
-    approx = s47.run_cartesian("approximate")
-    jt = s47.run_cartesian("pd_gravity")
-    printed = s47.run_cartesian("pd_gravity", form="identity")
+    approx = s47.run(approximate_cartesian_ct, P_APPROX)
+    jt = s47.run(cartesian_pd_gravity, [100.0, 20.0, 1.0])
+    printed = s47.run(cartesian_pd_gravity, [100.0, 20.0, 0.0])
     assert approx.max_position_error(2.0) < 0.005
     assert jt.max_position_error(2.0) < 0.05
-    assert printed.max_position_error(2.0) > 1.0
-    with pytest.raises(ValueError, match="law"):
-        s47.run_cartesian("joint")
+    assert not printed.ok and "diverged" in printed.status
 
 
 def test_printed_pd_gravity_is_unstable_and_transpose_is_not():
-    q = np.array(kinematics.two_link_ik(2.0, 1.0, 2.0, 2.0))
+    q = s47.center_configuration()
     assert s47.pd_gravity_eigenvalues(q, 100.0, 20.0, "identity").real.max() > 1.0
     assert s47.pd_gravity_eigenvalues(q, 100.0, 20.0, "transpose").real.max() < -1.0
     assert s47.unstable_fraction(form="transpose") == 0.0
@@ -94,12 +144,22 @@ def test_printed_pd_gravity_is_unstable_and_transpose_is_not():
 
 def test_orientation_error_is_a_pendulum():
     for phi0, kind in [(120.0, "sin"), (120.0, "angle"), (170.0, "sin")]:
-        res = s47.orientation_run(phi0, kind, omega_n=5.0, t_final=2.0)
+        res = s47.orientation_run(cartesian_ct_xyphi, phi0, kind, omega_n=5.0, t_final=2.0)
         ref = s47.pendulum_response(res.t, math.radians(phi0), 25.0, 10.0, kind)
         assert np.abs(res.orientation_angle_error() - ref).max() < 1e-6
         assert res.max_position_error() < 1e-7
-    stuck = s47.orientation_run(180.0, "sin", t_final=1.0)
+    stuck = s47.orientation_run(cartesian_ct_xyphi, 180.0, "sin", t_final=1.0)
     assert abs(abs(stuck.orientation_angle_error()[-1]) - math.pi) < 1e-9
+
+
+def test_singular_runs_warn_and_stop():
+    far = s47.circle_at_distance(3.6)
+    x0 = s47.start_state(far, 0.0)
+    with pytest.warns(cartesian.SingularityWarning, match="nearly singular"):
+        exact = s47.run(cartesian_ct, [100.0, 20.0], far, x0, warn=True)
+    assert "diverged" in exact.status and exact.warnings
+    damped = s47.run(damped_cartesian_ct, [100.0, 20.0, 0.1], far, x0)
+    assert damped.ok and damped.peak_torque() < 300
 
 
 def test_singular_geometry_helpers():
@@ -114,64 +174,127 @@ def test_singular_geometry_helpers():
     assert np.hypot(*path(0.0)[0]) < 2.0
 
 
-# --- dashboards --------------------------------------------------------------------------
+# --- figures -----------------------------------------------------------------------------
+def test_circle_figure_puts_separate_runs_in_their_own_panel():
+    good = s47.run(cartesian_ct, [100.0, 20.0], t_final=1.0)
+    bad = s47.run(cartesian_pd_gravity, [100.0, 20.0, 0.0], t_final=1.0)
+    fig = s47.circle_figure([good], separate=[bad])
+    assert len(fig.axes) == 3
+    ax_xy, ax_e, ax_s = fig.axes
+    assert bad.label not in [l.get_label() for l in ax_xy.get_lines() + ax_e.get_lines()]
+    line = next(l for l in ax_s.get_lines() if l.get_label() == bad.label)
+    np.testing.assert_allclose(line.get_xydata(), bad.y)
+    for ax in fig.axes:
+        assert ax.get_xlabel() and ax.get_ylabel()
 
+
+def test_condition_figure_has_plain_ticks():
+    t = np.linspace(0, 2 * math.pi, 100)
+    fig = s47.condition_figure((2.24, 3.49), t)
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    labels = [tk.get_text() for tk in ax.get_yticklabels() if tk.get_text()]
+    assert labels and all("$" not in s and "^" not in s for s in labels)
+    assert not [tk for tk in ax.yaxis.get_minorticklabels() if tk.get_text()]
+    np.testing.assert_allclose(ax.get_lines()[1].get_ydata(),
+                               s47.condition_along_path(s47.circle_at_distance(3.49), t))
+
+
+# --- dashboards --------------------------------------------------------------------------
 def timed(update, **params):
     start = time.perf_counter()
     text = update(**params)
     return text, (time.perf_counter() - start) * 1e3
 
 
+def line(ax, label):
+    return next(l for l in ax.get_lines() if l.get_label() == label)
+
+
 def test_cartesian_dashboard():
-    update, fig, controls = s47.cartesian_dashboard()
+    update, fig, controls = s47.cartesian_dashboard(LAWS)
     assert set(controls) == {"law", "omega_n", "radius", "offset", "payload"}
-    ax_xy = fig.axes[0]
-    for params in ({}, {"law": "joint"}, {"law": "approximate", "payload": 1.0},
-                   {"law": "pd_gravity", "radius": 0.8}, {"law": "pd_identity"},
-                   {"omega_n": 30.0, "offset": 0.0}):
+    ax_xy, ax_e, ax_t = fig.axes[0], fig.axes[1], fig.axes[2]
+    cases = [({}, cartesian_ct, [100.0, 20.0], 0.5, 0.2, 0.0),
+             ({"law": "joint"}, joint_ct, [100.0, 20.0], 0.5, 0.2, 0.0),
+             ({"law": "approximate", "payload": 1.0}, approximate_cartesian_ct, P_APPROX, 0.5, 0.2, 1.0),
+             ({"law": "pd_gravity", "radius": 0.8}, cartesian_pd_gravity, [100.0, 20.0, 1.0], 0.8, 0.2, 0.0),
+             ({"law": "pd_identity"}, cartesian_pd_gravity, [100.0, 20.0, 0.0], 0.5, 0.2, 0.0),
+             ({"omega_n": 30.0, "offset": 0.0}, cartesian_ct, [900.0, 60.0], 0.5, 0.0, 0.0)]
+    for params, law, p, radius, offset, payload in cases:
         text, ms = timed(update, **params)
         print(f"cartesian dashboard {params}: {ms:.1f} ms")
-        desired = next(l for l in ax_xy.get_lines() if l.get_label() == "desired")
-        x, y = desired.get_data()
-        r = params.get("radius", 0.5)
-        np.testing.assert_allclose(np.hypot(x - 2.0, y - 1.0), r, atol=1e-12)
+        path = s47.circle(radius=radius)
+        x0 = s47.start_state(path, offset)
+        plant = s47.arm(m2=1.0 + payload)
+        if law is joint_ct:
+            sim = ctlib.simulate(plant, law, ctlib.paths.joint_space(path, 2.0, 2.0), 2 * math.pi,
+                                 dt=0.005, x0=x0, params=p)
+        else:
+            sim = ctlib.simulate(plant, ctlib.controllers.Controller(law, p, task_space=True, model=ARM),
+                                 path, 2 * math.pi, dt=0.005, x0=x0)
+        y = ARM.fk(sim.q)
+        np.testing.assert_allclose(line(ax_xy, "hand").get_xydata(), y, atol=1e-9)
+        x, yy = line(ax_xy, "desired").get_data()
+        np.testing.assert_allclose(np.hypot(x - 2.0, yy - 1.0), radius, atol=1e-12)
+        y_d = path(sim.t)[0]
+        np.testing.assert_allclose(ax_e.get_lines()[0].get_ydata(),
+                                   np.maximum(np.hypot(*(y_d - y).T), 1e-12), rtol=1e-7, atol=1e-12)
+        np.testing.assert_allclose(ax_t.get_lines()[0].get_ydata(), sim.tau[:, 0], rtol=1e-7, atol=1e-9)
         assert "max |p_d - p|" in text
     text = update()
     error = float(re.search(r"t >= 2 s = ([-+.e0-9]+) m", text).group(1))
     assert "(4.7.10)" in text and error < 1e-6
-    err_line = fig.axes[1].get_lines()[0]
-    assert err_line.get_ydata()[0] == pytest.approx(0.2, abs=1e-9)
 
 
 def test_singularity_dashboard():
-    update, fig, controls = s47.singularity_dashboard()
-    for params in ({}, {"distance": 3.5}, {"distance": 3.7}, {"distance": 3.7, "inverse": "damped"},
-                   {"distance": 3.7, "inverse": "transpose"}, {"distance": 3.8, "damping": 0.5,
-                                                               "inverse": "damped"}):
+    update, fig, controls = s47.singularity_dashboard(
+        {"exact": cartesian_ct, "damped": damped_cartesian_ct, "transpose": cartesian_pd_gravity})
+    assert set(controls) == {"distance", "inverse", "damping", "omega_n"}
+    ax_xy, ax_c, ax_t = fig.axes[0], fig.axes[1], fig.axes[2]
+    cases = [({}, cartesian_ct, [100.0, 20.0], 2.24),
+             ({"distance": 3.5}, cartesian_ct, [100.0, 20.0], 3.5),
+             ({"distance": 3.7, "inverse": "damped"}, damped_cartesian_ct, [100.0, 20.0, 0.1], 3.7),
+             ({"distance": 3.7, "inverse": "transpose"}, cartesian_pd_gravity, [100.0, 20.0, 1.0], 3.7),
+             ({"distance": 3.8, "damping": 0.5, "inverse": "damped"}, damped_cartesian_ct,
+              [100.0, 20.0, 0.5], 3.8),
+             ({"omega_n": 5.0, "inverse": "damped"}, damped_cartesian_ct, [25.0, 10.0, 0.1], 2.24)]
+    for params, law, p, d in cases:
         text, ms = timed(update, **params)
         print(f"singularity dashboard {params}: {ms:.1f} ms")
+        path = s47.circle_at_distance(d)
+        sim = ctlib.simulate(ARM, ctlib.controllers.Controller(law, p, task_space=True, model=ARM), path,
+                             2 * math.pi, dt=0.005, x0=s47.start_state(path, 0.0))
+        np.testing.assert_allclose(line(ax_xy, "hand").get_xydata(), ARM.fk(sim.q), atol=1e-9)
+        np.testing.assert_allclose(ax_c.get_lines()[0].get_ydata(),
+                                   np.minimum(cartesian.condition_numbers(ARM, sim.q), s47.COND_CLIP))
+        np.testing.assert_allclose(ax_t.get_lines()[1].get_ydata(), np.clip(sim.tau[:, 1], -1e4, 1e4))
     assert "⚠" not in update()
     text = update(distance=3.7)
     assert "leaves the workspace" in text and "diverged" in text
     text = update(distance=3.7, inverse="damped")
     assert "diverged" not in text and "nearly singular" in text
-    cond_path = fig.axes[1].get_lines()[1]
+    cond_path = ax_c.get_lines()[1]
     assert cond_path.get_ydata().max() == s47.COND_CLIP      # out of reach: clipped, not inf
 
 
 def test_orientation_dashboard():
-    update, fig, controls = s47.orientation_dashboard()
-    for params in ({}, {"phi0_deg": 180.0}, {"phi0_deg": 180.0, "error": "angle"},
-                   {"phi0_deg": 0.0}, {"omega_n": 20.0, "phi0_deg": 90.0}):
+    update, fig, controls = s47.orientation_dashboard(cartesian_ct_xyphi)
+    assert set(controls) == {"phi0_deg", "error", "omega_n"}
+    ax_arm, ax_phi = fig.axes
+    assert {"start", "end of the run"} <= {l.get_label() for l in ax_arm.get_lines()}
+    for params in ({}, {"phi0_deg": 90.0}, {"phi0_deg": 120.0, "error": "angle"},
+                   {"omega_n": 12.0, "phi0_deg": 60.0}):
         text, ms = timed(update, **params)
         print(f"orientation dashboard {params}: {ms:.1f} ms")
+        phi0, kind, w = params.get("phi0_deg", 150.0), params.get("error", "sin"), params.get("omega_n", 5.0)
+        ref = s47.pendulum_response(np.arange(801) * 0.005, math.radians(phi0), w**2, 2 * w, kind)
+        np.testing.assert_allclose(ax_phi.get_lines()[0].get_ydata(), np.degrees(ref), atol=1e-4)
+        e_o = np.sin(ref) if kind == "sin" else ref
+        np.testing.assert_allclose(ax_phi.get_lines()[1].get_ydata(), np.degrees(e_o), atol=1e-4)
     assert "still 180 deg off" in update(phi0_deg=180.0, error="sin")
     assert "from t = " in update(phi0_deg=180.0, error="angle")
     assert "already within 5 deg" in update(phi0_deg=0.0)
-    phi_line = fig.axes[1].get_lines()[0]
-    assert phi_line.get_ydata()[0] == pytest.approx(0.0, abs=1e-9)
-    update(phi0_deg=90.0)
-    assert phi_line.get_ydata()[0] == pytest.approx(90.0, abs=1e-9)
 
 
 # --- exercise checks -----------------------------------------------------------------------
@@ -183,7 +306,8 @@ def right_cartesian_dynamics(M, N, J, Jdot_qdot):
 
 def test_check_4_7_1(capsys):
     assert not ctlib.exercises.check_4_7_1(None)
-    assert "not done yet" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "not done yet" in out and len(out.strip().splitlines()) == 1
     assert ctlib.exercises.check_4_7_1(right_cartesian_dynamics)
 
     def forgot_jdot(M, N, J, Jdot_qdot):
@@ -208,6 +332,7 @@ def right_error_acceleration(J, Jdot_qdot, M, N, C_hat, N_hat, ydd_d, u, tau_d):
 
 def test_check_4_7_2(capsys):
     assert not s47.check_4_7_2(None)
+    assert len(capsys.readouterr().out.strip().splitlines()) == 1
     assert ctlib.exercises.check_4_7_2(right_error_acceleration)
 
     def exact_only(J, Jdot_qdot, M, N, C_hat, N_hat, ydd_d, u, tau_d):
@@ -233,10 +358,5 @@ def test_check_4_7_3(capsys):
     assert not s47.check_4_7_3({"kp": "soft"})
     assert "keys" in capsys.readouterr().out
     assert not s47.check_4_7_3(None)
-    assert "not done yet" in capsys.readouterr().out
-
-
-def test_cartesian_result_from_joint_run_is_consistent():
-    res = s47.run_approach2(t_final=0.5)
-    assert isinstance(res, cartesian.CartesianResult)
-    np.testing.assert_allclose(res.y, s47.arm().fk(res.q))
+    out = capsys.readouterr().out
+    assert "not done yet" in out and len(out.strip().splitlines()) == 1
