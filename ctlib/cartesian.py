@@ -15,14 +15,15 @@ With ``y = h(q)`` the end-effector output of an arm (``arm.fk``), ``y' = J q'``
 (4.7.7) writes the outer loop as ``-u`` with ``u = -Kv e'_y - Kp e_y``; the
 exact law then gives the error system ``e''_y = u + J M^-1 tau_d`` (4.7.8)-(4.7.9).
 
-Every controller here is a plain function ``tau = f(t, q, qd, ref)`` for
-:func:`ctlib.simulate`: it holds its own Cartesian path ``y_d(t)`` and ignores
-the joint-space ``ref`` (run it with ``reference=None``).  That path is slow
-(pure Python, about half a millisecond per Runge-Kutta stage), so
-:func:`simulate_cartesian` also runs the same laws in compiled code
-(numba; generated once per arm and cached on disk next to the arm's own
-code), about a thousand times faster -- fast enough for sliders.  Both give a
-:class:`CartesianResult` and agree to round-off (``tests/test_cartesian.py``).
+Each law is written once per arm structure as a plain function
+``tau = law(t, q, qd, y_d, yd_d, ydd_d, p, eps, deps)`` (``Controller.source()``
+shows it) and wrapped in a :class:`ctlib.controllers.Controller` that holds
+its Cartesian path ``y_d(t)``.  :func:`simulate_cartesian` runs it through the
+one simulation loop of :func:`ctlib.simulate`, compiled with numba (or as
+plain Python with ``compiled=False``; both agree to round-off,
+``tests/test_cartesian.py``), and returns a :class:`ctlib.SimulationResult`
+with the hand output ``y``, ``cond`` and ``warnings``.  Notebook 4.7 writes
+the same laws in front of the student and checks them against these.
 
 Near a singular Jacobian (the hand at the edge of the workspace) J^-1 grows
 without bound.  The controllers never raise there: they record the
