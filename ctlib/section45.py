@@ -1,41 +1,34 @@
 # ctlib/section45.py - set-ups, figures, dashboards and exercise checks for notebook 4.5 (digital robot control)
 """Helpers for the notebook ``4.5-digital-control.ipynb`` (Section 4.5).
 
-The digital building blocks (velocity filters, the bilinear-transform PID,
-the anti-windup PI, the sampled PD error map) live in :mod:`ctlib.digital`;
-the digital computed-torque controller in :mod:`ctlib.controllers`.  This
-module holds what the notebook needs on top of them:
+The notebook writes the section's laws itself (digital computed torque of
+Figs. 4.5.4 and 4.5.7, the PI loop of Fig. 4.5.9, PID computed torque with
+anti-windup) and derives the sampled error map in sympy.  This module holds
+what is not lesson content:
 
 * the book's set-up of Example 4.5-1 (:func:`book_arm`,
-  :func:`book_reference`, :func:`run_digital_ct`) and the measurements of
-  Example 4.5-1a: errors at and between the samples
+  :func:`book_reference`, :func:`default_step`) and a reference run with the
+  library's own digital computed torque (:func:`run_digital_ct`), used by
+  the checks and tests;
+* measurements and figures: errors at and between the samples
   (:func:`sampled_and_intersample_error`), the alternating torque
-  (:func:`alternation_fraction`), the sample-period study and its figure
-  (cf. Figures 4.5.5-4.5.6);
-* the stability map over sample period and natural frequency
-  (:func:`stability_map`, :func:`plot_stability_map`) with the boundary of
-  the linearised sampled error map;
-* encoder records with quantisation and noise, and the three velocity
-  estimators side by side (:func:`encoder_record`,
-  :func:`estimate_velocities`, :func:`derive_velocity_filter`);
-* Example 4.5-1b: the first-sample torque without initialisation
-  (:func:`uninitialised_first_torque`) and the error of the variant
-  ``e'_k = qd_d_k - v_k`` (:func:`qdot_variant_error`);
-* the digital PID checks against python-control
-  (:func:`tustin_comparison`, :func:`pid_difference_vs_transfer`,
-  :func:`pid_frequency_response`);
-* anti-windup: the sympy reading of Example 4.5-2 (:func:`derive_antiwindup_pi`),
-  its four cases (:func:`example_452_cases`), and on the robot (Problem
-  4.5-4) the torque limits mapped through the computed-torque input
-  transformation (:func:`outer_loop_box`, :func:`outer_loop_vertices`,
-  :func:`realised_outer_loop`) and a PID computed-torque controller with a
-  choice of protections (:class:`PIDComputedTorque`);
-* the dashboards (each factory returns ``(update, fig)`` for
-  :class:`ctlib.dashboards.Dashboard`, plus a ``*_CONTROLS`` dict of slider
-  specs): :func:`sampling_dashboard`, :func:`encoder_dashboard`,
-  :func:`position_only_dashboard`, :func:`bode_dashboard`,
-  :func:`pi_antiwindup_dashboard`, :func:`robot_windup_dashboard`;
-* the check functions of Problems 4.5-1 to 4.5-4 (``check_4_5_1`` ...).
+  (:func:`alternation_fraction`), the sample-period figure (cf. Figures
+  4.5.5-4.5.6), the stability map (:func:`stability_map`, which runs the
+  notebook's law);
+* encoder records and the three velocity estimators side by side
+  (:func:`encoder_record`, :func:`estimate_velocities`,
+  :func:`derive_velocity_filter`);
+* Example 4.5-1b: the first-sample torque without initialisation and the
+  error of the variant ``e'_k = qd_d_k - v_k`` (closed forms);
+* the digital PID checks against python-control;
+* anti-windup: the sympy reading of Example 4.5-2
+  (:func:`derive_antiwindup_pi`), figures for the DC motor and the robot,
+  :func:`realised_outer_loop`;
+* the dashboards, each ``factory(run, ...) -> (update, fig)`` for
+  :class:`ctlib.dashboards.Dashboard`, where ``run`` is the notebook's own
+  simulation of its law, plus a ``*_CONTROLS`` dict of slider specs;
+* the check functions of Problems 4.5-1 to 4.5-4 (``check_4_5_1`` ...);
+  a wrong answer gets a hint, never the expected value.
 
 sympy and python-control are imported inside the functions that use them.
 """
@@ -57,7 +50,7 @@ __all__ = [
     # set-up and Example 4.5-1a
     "BOOK_KP", "BOOK_KV", "book_arm", "book_reference", "default_step", "run_digital_ct",
     "sample_rows", "sampled_and_intersample_error", "alternation_fraction",
-    "sample_period_study", "plot_sample_period_study", "plot_intersample",
+    "plot_sample_period_study", "plot_intersample",
     # stability map
     "StabilityMap", "stability_map", "plot_stability_map", "boundary_agreement",
     # encoders and velocity estimates
@@ -68,15 +61,15 @@ __all__ = [
     # digital PID
     "OUTER_PID", "tustin_comparison", "pid_difference_vs_transfer", "pid_frequency_response",
     # anti-windup
-    "derive_antiwindup_pi", "example_452_cases", "plot_example_452",
-    "outer_loop_box", "outer_loop_vertices", "realised_outer_loop", "PIDComputedTorque",
-    "robot_windup_runs", "ROBOT_WINDUP", "settling_time", "plot_outer_loop_set", "plot_robot_windup",
+    "derive_antiwindup_pi",
+    "plot_example_452", "realised_outer_loop",
+    "ROBOT_WINDUP", "settling_time", "plot_outer_loop_set", "plot_robot_windup",
     # dashboards
     "sampling_dashboard", "SAMPLING_CONTROLS", "encoder_dashboard", "encoder_controls",
     "position_only_dashboard", "POSITION_ONLY_CONTROLS", "bode_dashboard", "BODE_CONTROLS",
     "pi_antiwindup_dashboard", "PI_CONTROLS", "robot_windup_dashboard", "ROBOT_WINDUP_CONTROLS",
     # exercises
-    "PROBLEM_4_5_1", "PROBLEM_4_5_2", "pd_gravity_digital",
+    "PROBLEM_4_5_1", "PROBLEM_4_5_2",
     "check_4_5_1", "check_4_5_2", "check_4_5_3", "check_4_5_4",
 ]
 
@@ -113,7 +106,7 @@ def default_step(Ts, max_step=0.005):
 
 
 def run_digital_ct(Ts, omega_n=10.0, velocity_filter=None, inner_every=1, t_final=10.0,
-                   dt=None, period=2.0, x0=None, arm=None, bound=1e6):
+                   dt=None, period=2.0, x0=None, arm=None, bound=None):
     """Digital PD computed torque (4.5.3) on the book's arm and path.
 
     Critically damped gains ``kp = omega_n^2``, ``kv = 2 omega_n`` (the
@@ -182,19 +175,6 @@ def alternation_fraction(samples):
         return math.nan
     flips = np.sign(d[1:]) * np.sign(d[:-1]) < 0
     return float(flips.mean())
-
-
-def sample_period_study(periods=(0.005, 0.02, 0.05, 0.1), t_final=10.0, dt=0.005, **kw):
-    """Example 4.5-1a: one run of :func:`run_digital_ct` per sample period.
-
-    The book's Runge-Kutta period is T_R = 5 ms for every run.
-
-    Returns
-    -------
-    dict
-        ``Ts -> SimulationResult``.
-    """
-    return {Ts: run_digital_ct(Ts, t_final=t_final, dt=dt, **kw) for Ts in periods}
 
 
 def _ms(Ts):
@@ -283,16 +263,20 @@ class StabilityMap:
         return np.array([digital.largest_stable_period(a, b) for a, b in zip(np.ravel(kp), np.ravel(kv))]).reshape(np.shape(w))
 
 
-def stability_map(Ts=None, omega_n=None, t_final=10.0, zeta=1.0, max_step=0.005, bound=1e3):
+def stability_map(run=None, Ts=None, omega_n=None, t_final=10.0, max_step=0.005):
     """Run digital PD computed torque over a grid of sample periods and gains.
 
     Each cell is one run of Example 4.5-1's arm and path with
-    ``kp = omega_n^2``, ``kv = 2 zeta omega_n``, shaded by the worst error over
-    the second half of the run (after the start-up transient).  A run stops
-    as diverged when a state leaves ``bound`` (1000 rad or rad/s).
+    ``kp = omega_n^2``, ``kv = 2 omega_n``, shaded by the worst error over
+    the second half of the run (after the start-up transient); a run that
+    leaves simulate's bounds counts as diverged.
 
     Parameters
     ----------
+    run : callable or None
+        ``run(Ts, omega_n=..., t_final=..., dt=...) -> SimulationResult``, the
+        notebook's digital computed-torque run (critical damping); default
+        :func:`run_digital_ct`.
     Ts, omega_n : array_like or None
         Grids; default 20 log-spaced values each, 5-200 ms and 2-80 rad/s.
     t_final : float
@@ -307,17 +291,15 @@ def stability_map(Ts=None, omega_n=None, t_final=10.0, zeta=1.0, max_step=0.005,
     """
     Ts = np.geomspace(0.005, 0.2, 20) if Ts is None else np.asarray(Ts, dtype=float)
     omega_n = np.geomspace(2.0, 80.0, 20) if omega_n is None else np.asarray(omega_n, dtype=float)
-    arm, ref = book_arm(), book_reference()
+    run = run or run_digital_ct
     worst = np.empty((Ts.size, omega_n.size))
     start = time.perf_counter()
     for i, T in enumerate(Ts):
         dt = default_step(T, max_step)
         for j, w in enumerate(omega_n):
-            kp, kv = w ** 2, 2 * zeta * w
-            res = simulate(arm, controllers.digital_computed_torque(arm, kp, kv), ref, t_final,
-                           dt=dt, Ts=T, bound=bound)
+            res = run(T, omega_n=w, t_final=t_final, dt=dt)
             worst[i, j] = res.max_error(t_final / 2) if res.ok else math.inf
-    return StabilityMap(Ts, omega_n, worst, time.perf_counter() - start, t_final, zeta)
+    return StabilityMap(Ts, omega_n, worst, time.perf_counter() - start, t_final)
 
 
 def plot_stability_map(smap, ax, fig=None):
@@ -713,25 +695,6 @@ def derive_antiwindup_pi():
     }
 
 
-def example_452_cases(u_limit=1.5, t_final=8.0):
-    """The runs of Figure 4.5.10 and the deadbeat case.
-
-    Returns
-    -------
-    dict
-        label -> :class:`ctlib.digital.DCMotorPIResponse` for no limit,
-        ``alpha = 1`` (no protection), ``alpha = 0.9`` (the book's) and
-        ``alpha = 0`` (deadbeat, velocity form).
-    """
-    run = functools.partial(digital.simulate_dc_motor_pi, t_final=t_final, substeps=50)
-    return {
-        "no limit": run(),
-        "limit, α = 1 (no protection)": run(u_limit=u_limit, alpha=1.0),
-        "limit, α = 0.9": run(u_limit=u_limit, alpha=0.9),
-        "limit, α = 0 (velocity form)": run(u_limit=u_limit, alpha=0.0),
-    }
-
-
 def plot_example_452(cases, axes):
     """Speed and input of each case (cf. Figure 4.5.10); ``axes`` = (speed axis, input axis)."""
     ax_w, ax_u = axes
@@ -758,145 +721,26 @@ def _limits_vector(tau_max, n):
     return lim
 
 
-def outer_loop_box(model, q, qd, qdd_d, tau_max):
-    """Limits on the outer-loop signal ``v`` implied by torque limits ``|tau_i| <= tau_max_i``.
-
-    Computed torque applies ``tau = M(q)(qdd_d + v) + N(q, qd)``; inverted,
-    ``v = M^-1 (tau - N) - qdd_d``.  The torque box maps to a parallelogram
-    (a parallelotope for n joints) in v-space centred at
-    ``c = -M^-1 N - qdd_d``; its per-joint extent is
-    ``c_i +- sum_j |(M^-1)_ij| tau_max_j``.  This bounding box is the
-    tightest set of per-joint limits that excludes no feasible ``v``.  At
-    zero error the integrator output *is* ``v``, so these are also the
-    limits on the integrator in steady state.
-
-    Returns
-    -------
-    low, high : ndarray (n,)
-    """
+def _outer_loop_box(model, q, qd, qdd_d, tau_max):
+    """Per-joint bounding box of the feasible outer-loop set (what Problem 4.5-4 asks for)."""
     q = np.asarray(q, dtype=float)
-    n = q.shape[-1]
-    lim = _limits_vector(tau_max, n)
+    lim = _limits_vector(tau_max, q.shape[-1])
     Minv = np.linalg.inv(model.M(q))
     c = -Minv @ model.N(q, qd) - np.asarray(qdd_d, dtype=float)
-    half = np.abs(Minv) @ lim
-    return c - half, c + half
+    return c - np.abs(Minv) @ lim, c + np.abs(Minv) @ lim
 
 
-def outer_loop_vertices(model, q, qd, qdd_d, tau_max):
-    """Corners of the feasible set of ``v`` (see :func:`outer_loop_box`), in order around it.
-
-    For two joints the four rows trace the parallelogram (close it by
-    repeating the first row).  For n joints: all 2^n corners.
-    """
-    q = np.asarray(q, dtype=float)
-    n = q.shape[-1]
-    lim = _limits_vector(tau_max, n)
-    if n == 2:
-        signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], dtype=float)
-    else:
-        signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * n, indexing="ij")).reshape(n, -1).T
-    return np.array([realised_outer_loop(model, q, qd, qdd_d, s * lim) for s in signs])
+def _outer_loop_vertices(model, q, qd, qdd_d, tau_max):
+    """Corners of the feasible set of ``v``, in order around it (two joints)."""
+    lim = _limits_vector(tau_max, 2)
+    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], dtype=float)
+    return np.array([realised_outer_loop(model, q, qd, qdd_d, sg * lim) for sg in signs])
 
 
 def realised_outer_loop(model, q, qd, qdd_d, tau):
     """The outer-loop signal that torque ``tau`` actually realises: ``M^-1 (tau - N) - qdd_d``."""
     q = np.asarray(q, dtype=float)
     return np.linalg.solve(model.M(q), np.asarray(tau, dtype=float) - model.N(q, qd)) - np.asarray(qdd_d, dtype=float)
-
-
-class PIDComputedTorque:
-    """Digital PID computed torque with actuator limits and a choice of anti-windup.
-
-    A plain-function controller for :func:`ctlib.simulate` (call it with
-    ``Ts`` given: it is then evaluated once per sample, and keeps its
-    integrator between calls).  At sample k, with ``w`` the integrator
-    output (``w = ki eps``)::
-
-        v_k   = kp e_k + kv e'_k + w_k
-        tau_k = sat(M(q_k)(qdd_d_k + v_k) + N(q_k, qd_k))
-
-    and the integrator update depends on ``scheme``:
-
-    ``"none"``
-        ``w_{k+1} = w_k + ki T e_k`` always: windup.
-    ``"conditional"``
-        the increment is skipped for a joint whose torque is saturated (the
-        same rule as ``computed_torque(..., anti_windup=True)``).
-    ``"mapped"``
-        conditional integration, and before use ``w`` is clamped into the
-        limits of :func:`outer_loop_box` (or ``box``): the integrator never
-        asks for more than the motors could deliver at zero error.  This
-        answers Problem 4.5-4's "limits on the integrator outputs given the
-        motor torque limits".
-    ``"observer"``
-        the book's (4.5.23) applied in v-coordinates: with
-        ``w_bar = v_bar - kp e - kv e'`` the integrator output that the
-        saturated torque actually realised (:func:`realised_outer_loop`),
-        ``w_{k+1} = alpha w_k + (1 - alpha) w_bar_k + ki T e_k``.
-
-    Parameters
-    ----------
-    model : Arm
-        The controller's model (M_hat, N_hat).
-    kp, kv, ki : float
-        Outer-loop gains.
-    Ts : float
-        Sample period (the integrator step).
-    tau_max : float or array (n,)
-        Torque limits; pass the same to ``simulate(..., tau_max=...)``.
-    scheme : {"none", "conditional", "mapped", "observer"}
-    alpha : float
-        Observer pole for ``"observer"``.
-    box : callable, optional
-        ``box(model, q, qd, qdd_d, tau_max) -> (low, high)``; default
-        :func:`outer_loop_box`.
-
-    Attributes
-    ----------
-    log : list of (t, w (n,), saturated (n,))
-    """
-
-    SCHEMES = ("none", "conditional", "mapped", "observer")
-
-    def __init__(self, model, kp, kv, ki, Ts, tau_max, scheme="mapped", alpha=0.9, box=None):
-        if scheme not in self.SCHEMES:
-            raise ValueError(f"scheme must be one of {self.SCHEMES}, not {scheme!r}")
-        self.model, self.kp, self.kv, self.ki = model, float(kp), float(kv), float(ki)
-        self.Ts = float(Ts)
-        self.tau_max = _limits_vector(tau_max, model.n)
-        self.scheme, self.alpha = scheme, float(alpha)
-        self.box = box or outer_loop_box
-        self.reset()
-
-    def reset(self):
-        """Zero the integrator and the log."""
-        self.w = np.zeros(self.model.n)
-        self.log = []
-        self._t_last = -math.inf
-
-    def __call__(self, t, q, qd, ref):
-        if t <= self._t_last:                   # a new run started
-            self.reset()
-        self._t_last = t
-        q, qd = np.asarray(q, float), np.asarray(qd, float)
-        e, ed = ref.q - q, ref.qd - qd
-        if self.scheme == "mapped":
-            low, high = self.box(self.model, q, qd, ref.qdd, self.tau_max)
-            self.w = np.clip(self.w, low, high)
-        M, N = self.model.M(q), self.model.N(q, qd)
-        wanted = M @ (ref.qdd + self.kp * e + self.kv * ed + self.w) + N
-        tau = np.clip(wanted, -self.tau_max, self.tau_max)
-        saturated = np.abs(wanted) > self.tau_max
-        step = self.ki * self.Ts * e
-        if self.scheme in ("conditional", "mapped"):
-            step = np.where(saturated, 0.0, step)
-        if self.scheme == "observer":
-            w_bar = np.linalg.solve(M, tau - N) - ref.qdd - self.kp * e - self.kv * ed
-            self.w = self.alpha * self.w + (1 - self.alpha) * w_bar
-        self.log.append((t, self.w.copy(), saturated))
-        self.w = self.w + step
-        return tau
 
 
 #: The robot anti-windup case: Example 4.4-4's gains kp = 2500, kv = 100 (omega_n = 50)
@@ -906,55 +750,25 @@ ROBOT_WINDUP = {"kp": 2500.0, "kv": 100.0, "ki": 20000.0, "tau_max": 35.0, "Ts":
                 "t_final": 2.0}
 
 
-def _builtin_pid(arm, kp, kv, ki, anti_windup):
-    return controllers.Controller("computed_torque", kp, kv, ki, model=arm, digital=True,
-                                  anti_windup=anti_windup,
-                                  name="digital PID computed torque")
+def plot_outer_loop_set(ax, model, q, qd, qdd_d, tau_max, v_wanted, box):
+    """The feasible outer-loop set (parallelogram), a box, a wanted and the realised v.
 
-
-def robot_windup_runs(schemes=("PD only", "none", "conditional", "mapped"), **changes):
-    """Digital PID computed torque under torque limits, one run per protection scheme.
-
-    ``"PD only"`` (ki = 0), ``"none"`` and ``"conditional"`` run compiled
-    (:class:`ctlib.controllers.Controller` with ``digital=True`` and
-    ``anti_windup``); ``"mapped"`` and ``"observer"`` run the plain-function
-    :class:`PIDComputedTorque` (slower: keep ``t_final`` short).
-    Parameters default to :data:`ROBOT_WINDUP`; pass e.g. ``ki=40000.0``.
-
-    Returns
-    -------
-    dict
-        scheme -> SimulationResult
+    ``box(model, q, qd, qdd_d, tau_max) -> (low, high)`` is the notebook's
+    per-joint limits (Problem 4.5-4).  The realised v is what the clipped
+    torque ``sat(tau)`` produces: the point of the set nearest to the wanted
+    v in the torque metric ``|M(q) dv|``.
     """
-    p = {**ROBOT_WINDUP, **changes}
-    arm, ref = book_arm(), book_reference()
-    out = {}
-    for scheme in schemes:
-        if scheme == "PD only":
-            ctl = _builtin_pid(arm, p["kp"], p["kv"], 0.0, False)
-        elif scheme in ("none", "conditional"):
-            ctl = _builtin_pid(arm, p["kp"], p["kv"], p["ki"], scheme == "conditional")
-        else:
-            ctl = PIDComputedTorque(arm, p["kp"], p["kv"], p["ki"], p["Ts"], p["tau_max"], scheme,
-                                    alpha=p.get("alpha", 0.9))
-        out[scheme] = simulate(arm, ctl, ref, p["t_final"], dt=p["Ts"], Ts=p["Ts"],
-                               tau_max=p["tau_max"], bound=1e4)
-    return out
-
-
-def plot_outer_loop_set(ax, model, q, qd, qdd_d, tau_max, v_wanted):
-    """The feasible outer-loop set (parallelogram), its bounding box, a wanted and the realised v."""
     from matplotlib.patches import Rectangle
 
-    corners = outer_loop_vertices(model, q, qd, qdd_d, tau_max)
-    low, high = outer_loop_box(model, q, qd, qdd_d, tau_max)
+    corners = _outer_loop_vertices(model, q, qd, qdd_d, tau_max)
+    low, high = (np.asarray(x, dtype=float) for x in box(model, q, qd, qdd_d, tau_max))
     tau_wanted = model.M(q) @ (np.asarray(qdd_d, float) + v_wanted) + model.N(q, qd)
     lim = _limits_vector(tau_max, model.n)
     v_real = realised_outer_loop(model, q, qd, qdd_d, np.clip(tau_wanted, -lim, lim))
     ax.fill(corners[:, 0], corners[:, 1], alpha=0.3, color="tab:blue",
             label=f"v with |τ_i| <= {', '.join(f'{x:g}' for x in lim)} N m")
     ax.add_patch(Rectangle(low, *(high - low), fill=False, ls="--", color="tab:blue",
-                           label="bounding box: per-joint limits"))
+                           label="per-joint limits (box)"))
     ax.plot(*v_wanted, "x", color="tab:red", ms=10, mew=2, label=f"wanted v = ({v_wanted[0]:.0f}, {v_wanted[1]:.0f})")
     ax.plot(*v_real, "o", color="k", label=f"realised by sat(τ): ({v_real[0]:.0f}, {v_real[1]:.0f})")
     ax.set_xlabel("$v_1$ (rad/s$^2$)")
@@ -1015,16 +829,22 @@ SAMPLING_CONTROLS = {
     "Ts": (0.02, 0.005, 0.15, 0.005),
     "omega_n": (10.0, 2.0, 40.0, 1.0),
     "inner_every": (1, 1, 20, 1),
+    "q2_start": (0.0, -0.2, 0.3, 0.01),
+    "start_moving": False,
 }
 
 
-def sampling_dashboard(t_final=10.0):
-    """Digital computed torque (4.5.3): sample period, gains and a slower inner loop.
+def sampling_dashboard(run, t_final=10.0):
+    """Digital computed torque (4.5.3): sample period, gains, inner-loop rate and the start.
 
-    Shows both joints' errors between the samples (lines) and at them
-    (dots), and the torques.  The text gives the eigenvalues of the
-    linearised sampled error map and its stability limit, and the worst
-    error seen at the samples and between them.
+    ``run(Ts, omega_n=..., inner_every=..., t_final=..., x0=...)`` is the
+    notebook's run of its own law.  The arm starts at ``q = (0, q2_start)``,
+    at rest or (``start_moving``) with the path's velocity; ``q2_start = 0.1``
+    with ``start_moving`` starts exactly on the path.  Shows both joints'
+    errors between the samples (lines) and at them (dots), and the torques.
+    The text gives the eigenvalues of the linearised sampled error map and
+    its stability limit, and the worst error seen at the samples and
+    between them.
     """
     fig, (ax_e, ax_t) = new_figure(2, 1, width=9.0, height_per_row=2.8)
     lines = {
@@ -1042,9 +862,9 @@ def sampling_dashboard(t_final=10.0):
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=7, ncol=2)
 
-    def update(Ts=0.02, omega_n=10.0, inner_every=1):
-        res = run_digital_ct(Ts, omega_n=omega_n, inner_every=int(inner_every), t_final=t_final,
-                             bound=1e4)
+    def update(Ts=0.02, omega_n=10.0, inner_every=1, q2_start=0.0, start_moving=False):
+        x0 = [0.0, float(q2_start), 0.1 * math.pi if start_moving else 0.0, 0.0]
+        res = run(Ts, omega_n=omega_n, inner_every=int(inner_every), t_final=t_final, x0=x0)
         rows = sample_rows(res)
         for j in range(2):
             lines[f"e{j + 1}"].set_data(res.t, res.e[:, j])
@@ -1062,8 +882,9 @@ def sampling_dashboard(t_final=10.0):
                    "ON the unit circle" if radius <= 1 + 1e-9 else "OUTSIDE the unit circle")
         head = (f"Ts = {_ms(Ts)}, kp = {kp:g}, kv = {kv:g}: linearised eigenvalues {eig} "
                 f"({verdict}; stable for T < {_ms(t_max)})")
+        start = (f"q(0) = (0, {q2_start:g}) rad, " + ("moving with the path" if start_moving else "at rest"))
         ax_e.set_title(f"Ts = {_ms(Ts)}, ωn = {omega_n:g} rad/s, inner loop every {int(inner_every)} "
-                       "sample(s)", fontsize=9, color="black")
+                       f"sample(s); {start}", fontsize=9, color="black")
         if not res.ok:
             ax_e.set_title(f"unstable: {res.status}", fontsize=9, color="tab:red")
             return f"{head}\nunstable: {res.status}"
@@ -1135,8 +956,13 @@ POSITION_ONLY_CONTROLS = {
 }
 
 
-def position_only_dashboard(t_final=5.0):
-    """Example 4.5-1b: computed torque from encoder positions only, with its options."""
+def position_only_dashboard(run, run_measured, t_final=5.0):
+    """Example 4.5-1b: computed torque from encoder positions only, with its options.
+
+    ``run(Ts, nu=..., unit_gain=..., initialise=..., variant=...,
+    counts_per_rev=..., t_final=...)`` is the notebook's position-only run and
+    ``run_measured(Ts, t_final=...)`` its run with measured velocities (part a).
+    """
     fig, (ax_e, ax_t) = new_figure(2, 1, width=9.0, height_per_row=2.8)
     e_lines = [ax_e.plot([], [], lw=1, label=f"$e_{j + 1}$")[0] for j in range(2)]
     ref_line = ax_e.plot([], [], "k:", lw=1, label="$e_2$ with measured velocities (part a)")[0]
@@ -1152,12 +978,10 @@ def position_only_dashboard(t_final=5.0):
                unit_gain=False):
         if velocity_error not in ("filter", "variant"):
             raise ValueError(f"velocity_error must be 'filter' or 'variant', got {velocity_error!r}")
-        vf = controllers.VelocityFilter(nu=nu, unit_gain=bool(unit_gain),
-                                        error_filter=velocity_error == "filter",
-                                        initialise=bool(initialise),
-                                        counts_per_rev=int(counts_per_rev) or None)
-        res = run_digital_ct(Ts, velocity_filter=vf, t_final=t_final, bound=1e4)
-        base = run_digital_ct(Ts, t_final=t_final)
+        res = run(Ts, nu=nu, unit_gain=bool(unit_gain), initialise=bool(initialise),
+                  variant=velocity_error == "variant", counts_per_rev=int(counts_per_rev) or None,
+                  t_final=t_final)
+        base = run_measured(Ts, t_final=t_final)
         for j in range(2):
             e_lines[j].set_data(res.t, res.e[:, j])
             t_lines[j].set_data(res.t, res.tau[:, j])
@@ -1232,10 +1056,15 @@ def bode_dashboard(k=OUTER_PID["k"], T_I=OUTER_PID["T_I"], T_D=OUTER_PID["T_D"])
 PI_CONTROLS = {"alpha": (0.9, 0.0, 1.0, 0.05), "u_limit": (1.5, 1.05, 5.0, 0.05), "saturation": True}
 
 
-def pi_antiwindup_dashboard(t_final=8.0):
-    """Example 4.5-2: the DC motor under the anti-windup PI, with alpha and the limit."""
+def pi_antiwindup_dashboard(run, t_final=8.0):
+    """Example 4.5-2: the DC motor under the anti-windup PI, with alpha and the limit.
+
+    ``run(alpha=..., u_limit=..., t_final=...)`` is the notebook's loop of
+    Fig. 4.5.9 (``u_limit=None``: no limit); it returns a
+    :class:`ctlib.digital.DCMotorPIResponse`.
+    """
     fig, (ax_w, ax_u) = new_figure(2, 1, width=9.0, height_per_row=2.6)
-    free = digital.simulate_dc_motor_pi(t_final=t_final, substeps=20)
+    free = run(alpha=1.0, u_limit=None, t_final=t_final)
     ax_w.plot(free.t, free.omega, color="0.6", lw=1.5, label="no limit")
     ax_u.step(free.t_samples, free.u, where="post", color="0.6", lw=1.2)
     w_line = ax_w.plot([], [], "tab:blue", lw=1.5, label="with the settings")[0]
@@ -1254,7 +1083,7 @@ def pi_antiwindup_dashboard(t_final=8.0):
 
     def update(alpha=0.9, u_limit=1.5, saturation=True):
         limit = float(u_limit) if saturation else None
-        r = digital.simulate_dc_motor_pi(u_limit=limit, alpha=alpha, t_final=t_final, substeps=20)
+        r = run(alpha=alpha, u_limit=limit, t_final=t_final)
         w_line.set_data(r.t, r.omega)
         u_line.set_data(r.t_samples, r.u)
         v_line.set_data(r.t_samples, r.v)
@@ -1279,12 +1108,18 @@ def pi_antiwindup_dashboard(t_final=8.0):
 ROBOT_WINDUP_CONTROLS = {"ki": (20000.0, 0.0, 60000.0, 2000.0), "tau_max": (35.0, 20.0, 100.0, 1.0)}
 
 
-def robot_windup_dashboard(t_final=2.0):
-    """PID computed torque under torque limits: no protection vs conditional integration (compiled)."""
+def robot_windup_dashboard(run, t_final=2.0):
+    """PID computed torque under torque limits, one line per anti-windup scheme.
+
+    ``run(scheme, ki=..., tau_max=..., t_final=...)`` is the notebook's run of
+    its law for the schemes "PD only", "none", "conditional",
+    "box + conditional" and "back-calculation".
+    """
     fig, (ax1, ax2, ax_t) = new_figure(3, 1, width=9.0, height_per_row=2.3)
-    schemes = ("PD only", "none", "conditional")
+    schemes = ("PD only", "none", "conditional", "box + conditional", "back-calculation")
     styles = {"PD only": dict(color="0.5", ls=":"), "none": dict(color="tab:red"),
-              "conditional": dict(color="tab:blue")}
+              "conditional": dict(color="tab:blue"), "box + conditional": dict(color="tab:green"),
+              "back-calculation": dict(color="tab:purple")}
     lines = {s: [ax.plot([], [], lw=1.2, label=s, **styles[s])[0] for ax in (ax1, ax2, ax_t)]
              for s in schemes}
     ax1.set_ylabel("$e_1$ (rad)")
@@ -1300,7 +1135,7 @@ def robot_windup_dashboard(t_final=2.0):
         if ki >= p["kp"] * p["kv"]:
             raise ValueError(f"unstable even without limits: k_i = {ki:g} >= k_p k_v = "
                              f"{p['kp'] * p['kv']:g}")
-        runs = robot_windup_runs(schemes, ki=ki, tau_max=tau_max, t_final=t_final)
+        runs = {sc: run(sc, ki=ki, tau_max=tau_max, t_final=t_final) for sc in schemes}
         parts = []
         for s, res in runs.items():
             for j, line in enumerate(lines[s]):
@@ -1324,6 +1159,15 @@ def robot_windup_dashboard(t_final=2.0):
 def _not_done(c, answer, what="your answer"):
     if answer is None or answer is Ellipsis:
         c.check(False, "", f"not done yet: replace the placeholder (None) by {what}")
+        return True
+    return False
+
+
+def _nothing_yet(title, answers, what, show):
+    """One line, and False, when every answer is still the placeholder None."""
+    if all(a is None or a is Ellipsis for a in answers):
+        if show:
+            print(f"{title}: not done yet -- replace the placeholders (None) by {what}")
         return True
     return False
 
@@ -1353,6 +1197,10 @@ def _problem_451_runs():
 def check_4_5_1(result=None, xy=None, peak_torque_no_init=None, variant_max_error=None, show=True):
     """Problem 4.5-1: Example 4.5-1b with a 1 s period; the Cartesian path; parts (b) and (c).
 
+    The expected numbers come from the library's own digital computed torque
+    (:func:`ctlib.controllers.digital_computed_torque`), an implementation
+    independent of the notebook's law.  A wrong answer gets a hint, not the number.
+
     Parameters
     ----------
     result : SimulationResult
@@ -1365,10 +1213,13 @@ def check_4_5_1(result=None, xy=None, peak_torque_no_init=None, variant_max_erro
     variant_max_error : float
         (c) max |e| (rad) for t >= 2 s with the variant ``e'_k = qd_d_k - v_k``.
     """
-    c = Checklist("Problem 4.5-1")
+    title = "Problem 4.5-1"
+    if _nothing_yet(title, (result, xy, peak_torque_no_init, variant_max_error),
+                    "result_a, xy_a, peak_torque_b and variant_error_c", show):
+        return False
+    c = Checklist(title)
     p = PROBLEM_4_5_1
-    runs = _problem_451_runs() if any(x is not None for x in (result, peak_torque_no_init,
-                                                              variant_max_error)) else {}
+    runs = _problem_451_runs()
     if not _not_done(c, result, "the SimulationResult of part (a)"):
         if not isinstance(result, SimulationResult):
             c.check(False, "", f"(a) give the SimulationResult that ctlib.simulate returns, got {type(result).__name__}")
@@ -1382,60 +1233,57 @@ def check_4_5_1(result=None, xy=None, peak_torque_no_init=None, variant_max_erro
             period_ok = result.q_desired.shape[1] == 2 and np.allclose(result.q_desired[:, 0], expected, atol=1e-9)
             c.check(period_ok, "(a) the desired path has period 1 s",
                     "(a) joint 1's desired path should be 0.1 sin(2 pi t / 1 s): "
-                    "use ctlib.paths.sinusoid([0.1, 0.1], 1.0, [0, pi/2])")
+                    "use s45.book_reference(period=1.0)")
             want = runs["a"].max_error(1.0)
             got = result.max_error(1.0) if t[-1] >= 1.0 else math.nan
             c.check(_close(got, want, 0.02),
-                    f"(a) max |e| after 1 s = {want:.3g} rad, as expected",
-                    f"(a) max |e| after 1 s is {got:.3g} rad, expected {want:.3g} rad: check the controller "
-                    "(velocity_filter=VelocityFilter(nu=0.1)), dt = 5 ms and x0 = 0")
+                    f"(a) max |e| after 1 s = {got:.3g} rad, as expected",
+                    "(a) the error after 1 s is not that of the position-only controller: check "
+                    "nu = 0.1, both filters initialised, dt = 5 ms, and the start at rest at q = 0")
     if not _not_done(c, xy, "the (K, 2) array of end-effector positions"):
         xy = np.asarray(xy, dtype=float)
         if isinstance(result, SimulationResult) and xy.shape == (result.t.size, 2):
-            arm = book_arm()
-            truth = arm.fk(result.q)
+            truth = book_arm().fk(result.q)
             c.check(np.allclose(xy, truth, atol=1e-9),
                     "(a) xy is the end-effector position a1 cos q1 + a2 cos(q1+q2), a1 sin q1 + a2 sin(q1+q2)",
-                    "(a) xy does not match the forward kinematics of result.q (use arm.fk(result.q))")
+                    "(a) xy does not match the forward kinematics of result.q (x2 = a1 cos q1 + a2 cos(q1 + q2), ...)")
         else:
             c.check(False, "", f"(a) xy should have shape (len(result.t), 2), got {xy.shape}")
     if not _not_done(c, peak_torque_no_init, "the peak torque of part (b)"):
         want = runs["b"].peak_torque()
         c.check(_close(peak_torque_no_init, want, 0.01),
-                f"(b) peak |tau| without initialisation = {want:.4g} N m",
-                f"(b) expected a peak |tau| of {want:.4g} N m, got {peak_torque_no_init}: "
-                "VelocityFilter(nu=0.1, initialise=False), and look at result.peak_torque()")
+                f"(b) peak |tau| without initialisation = {peak_torque_no_init:.4g} N m",
+                "(b) not the peak torque of the uninitialised run: switch off the zeroing at k = 0 "
+                "and look at result.peak_torque() (the first sample matters)")
     if not _not_done(c, variant_max_error, "the error of part (c)"):
         want = runs["c"].max_error(2.0)
         c.check(_close(variant_max_error, want, 0.02),
-                f"(c) max |e| after 2 s with the variant = {want:.3g} rad "
+                f"(c) max |e| after 2 s with the variant = {variant_max_error:.3g} rad "
                 f"({want / runs['a'].max_error(2.0):.0f} times part (a))",
-                f"(c) expected max |e| after 2 s = {want:.3g} rad, got {variant_max_error}: "
-                "VelocityFilter(nu=0.1, error_filter=False)")
+                "(c) not the variant's error: build e'_k from the desired velocity minus the "
+                "filtered measured one, and take result.max_error(2.0)")
     return c.done(show)
 
 
-PROBLEM_4_5_2 = {"omega_n": (10.0, 25.0, 50.0), "periods": (0.001, 0.002, 0.005, 0.01, 0.02, 0.05),
+#: Problem 4.5-2: the gains, a 1 ms grid of sample periods (fine enough to separate 17 and
+#: 18 ms), the run length and the error tolerance.
+PROBLEM_4_5_2 = {"omega_n": (10.0, 25.0, 50.0), "periods": tuple(round(0.001 * k, 3) for k in range(1, 21)),
                  "t_final": 10.0, "tolerance": 0.1}
 
 
-def pd_gravity_digital(arm, kp, kv):
-    """Digital PD-plus-gravity (4.4.49): ``tau_k = kv e'_k + kp e_k + G(q_k)``, held over each sample."""
-    return controllers.Controller("pd_gravity", kp, kv, model=arm, digital=True,
-                                  name="digital PD plus gravity")
-
-
-def _pd_gravity_table():
+def _pd_gravity_run(omega_n, T):
+    """The library's PD-plus-gravity law (4.4.49), sampled every T (reference for check_4_5_2)."""
     p = PROBLEM_4_5_2
-    arm, ref = book_arm(), book_reference()
-    table = {}
-    for w in p["omega_n"]:
-        kp, kv = controllers.critical_gains(w)
-        for T in p["periods"]:
-            res = simulate(arm, pd_gravity_digital(arm, kp, kv), ref, p["t_final"],
-                           dt=min(T, 0.001), Ts=T, bound=1e4)
-            table[w, T] = res.max_error(p["t_final"] / 2) if res.ok else math.inf
-    return table
+    arm = book_arm()
+    kp, kv = controllers.critical_gains(omega_n)
+    ctl = controllers.pd_gravity(arm, kp, kv)
+    digital_ctl = controllers.Controller(ctl.law, ctl.params, ctl.state, digital=True, model=arm)
+    return simulate(arm, digital_ctl, book_reference(), p["t_final"], dt=default_step(T, 0.001), Ts=T)
+
+
+def _pd_gravity_works(omega_n, T):
+    res = _pd_gravity_run(omega_n, T)
+    return res.ok and res.max_error(PROBLEM_4_5_2["t_final"] / 2) < PROBLEM_4_5_2["tolerance"]
 
 
 def _pd_gravity_prediction(omega_n):
@@ -1446,36 +1294,68 @@ def _pd_gravity_prediction(omega_n):
     return digital.largest_stable_period(kp * lam, kv * lam)
 
 
-def check_4_5_2(largest_period=None, predicted=None, show=True):
+def check_4_5_2(law=None, largest_period=None, predicted=None, show=True):
     """Problem 4.5-2: digital PD-plus-gravity; the largest workable sample period per gain.
 
     Parameters
     ----------
+    law : callable
+        The student's law ``law(t, q, qd, q_d, qd_d, qdd_d, p)`` with
+        ``p = [kp, kv]``: ``tau = kv e' + kp e + G(q)`` (4.4.49); compared with
+        the formula at random states.
     largest_period : dict
         omega_n -> the largest Ts in PROBLEM_4_5_2["periods"] for which the
         worst |e| over the second half of a 10 s run stays below 0.1 rad.
+        Checked by running the library's own law at that Ts and one grid
+        step longer.
     predicted : dict
         omega_n -> the stability limit of the linearised sampled loop (s).
     """
-    c = Checklist("Problem 4.5-2")
+    title = "Problem 4.5-2"
+    if _nothing_yet(title, (law, largest_period, predicted), "your law, largest_period and predicted", show):
+        return False
+    c = Checklist(title)
     p = PROBLEM_4_5_2
+    arm = book_arm()
+    if not _not_done(c, law, "your law function"):
+        rng = np.random.default_rng(452)
+        worst, raised = 0.0, None
+        for _ in range(4):
+            q, qd, q_d, qd_d = (rng.uniform(-1, 1, 2) for _ in range(4))
+            kp, kv = rng.uniform(10, 100, 2)
+            try:
+                tau = np.asarray(law(0.0, q, qd, q_d, qd_d, np.zeros(2), np.array([kp, kv])), dtype=float)
+            except Exception as exc:          # report, do not raise
+                raised = exc
+                break
+            want = kv * (qd_d - qd) + kp * (q_d - q) + arm.G(q)
+            worst = max(worst, float(np.abs(tau - want).max()) if tau.shape == (2,) else math.inf)
+        if raised is not None:
+            c.check(False, "", f"your law raised {type(raised).__name__}: {raised}")
+        else:
+            c.check(worst < 1e-9, "the law is kv e' + kp e + G(q) with p = [kp, kv]",
+                    "the law's torque is not kv (qd_d - qd) + kp (q_d - q) + G(q) with kp = p[0], kv = p[1]"
+                    " (G = arm.jit.G, bound outside the law)")
     if not _not_done(c, largest_period, "a dict {omega_n: largest Ts}"):
         if not isinstance(largest_period, dict):
             c.check(False, "", f"largest_period should be a dict {{10: ..., 25: ..., 50: ...}}, "
                     f"got {type(largest_period).__name__}")
         else:
-            table = _pd_gravity_table()
+            grid = list(p["periods"])
             for w in p["omega_n"]:
-                works = [T for T in p["periods"] if table[w, T] < p["tolerance"]]
-                want = max(works) if works else None
                 got = largest_period.get(w, largest_period.get(int(w)))
-                ok = got is not None and want is not None and _close(got, want, 1e-6)
-                fails = [T for T in p["periods"] if T > (want or 0)]
-                nxt = (f"; at {_ms(min(fails))} the worst error is {table[w, min(fails)]:.3g} rad"
-                       if fails else "")
-                c.check(ok, f"ωn = {w:g}: largest workable Ts = {_ms(want)}{nxt}",
-                        f"ωn = {w:g}: expected {_ms(want) if want else 'none'}, got {got!r} "
-                        "(seconds, from the list of periods)")
+                match = [T for T in grid if got is not None and _close(got, T, 1e-6)]
+                if not match:
+                    c.check(False, "", f"ωn = {w:g}: give a period from PROBLEM_4_5_2['periods'] (seconds), got {got!r}")
+                    continue
+                T = match[0]
+                works = _pd_gravity_works(w, T)
+                nxt = grid.index(T) + 1
+                next_fails = nxt == len(grid) or not _pd_gravity_works(w, grid[nxt])
+                c.check(works and next_fails, f"ωn = {w:g}: {_ms(T)} works and the next period on the grid does not",
+                        f"ωn = {w:g}: " + ("at your period the worst error is not below 0.1 rad (or the run "
+                                           "diverged): try shorter periods" if not works else
+                                           "the next longer period on the grid works too: keep going"))
     if not _not_done(c, predicted, "a dict {omega_n: predicted stability limit}"):
         if not isinstance(predicted, dict):
             c.check(False, "", f"predicted should be a dict, got {type(predicted).__name__}")
@@ -1484,10 +1364,10 @@ def check_4_5_2(largest_period=None, predicted=None, show=True):
                 want = _pd_gravity_prediction(w)
                 got = predicted.get(w, predicted.get(int(w)))
                 c.check(_close(got, want, 0.1),
-                        f"ωn = {w:g}: linearised limit ≈ {_ms(round(want, 5))} (within 10 %)",
-                        f"ωn = {w:g}: expected about {_ms(round(want, 5))}, got {got!r}. Hint: without M^-1 in "
-                        "the law the loop gains are M^-1 kp and M^-1 kv; use the largest eigenvalue of "
-                        "M^-1 on the path with ctlib.digital.largest_stable_period")
+                        f"ωn = {w:g}: linearised limit ≈ {_ms(round(float(got), 5))} (within 10 %)",
+                        f"ωn = {w:g}: not the linearised limit. Hint: without M^-1 in the law the loop gains "
+                        "are M^-1 kp and M^-1 kv; use the largest eigenvalue of M^-1 on the path with "
+                        "ctlib.digital.largest_stable_period")
     return c.done(show)
 
 
@@ -1511,9 +1391,9 @@ def check_4_5_3(error_terms=None, show=True):
         ``e'' = -(I - Delta) s_k + d`` (Table 4.4.1's ``e'' = u - Delta u + d``
         with ``u = -s_k``).
     """
+    if _nothing_yet("Problem 4.5-3", (error_terms,), "your function error_terms(...)", show):
+        return False
     c = Checklist("Problem 4.5-3")
-    if _not_done(c, error_terms, "your function error_terms(...)"):
-        return c.done(show)
     if not callable(error_terms):
         c.check(False, "", f"give a function, got {type(error_terms).__name__}")
         return c.done(show)
@@ -1558,13 +1438,19 @@ def check_4_5_3(error_terms=None, show=True):
     return c.done(show)
 
 
-@functools.lru_cache(maxsize=1)
-def _mapped_reference_error():
-    return robot_windup_runs(("mapped",))["mapped"].max_error(0.5)
+#: Problem 4.5-4 (b), (c): the first sample of the robot windup run (at rest at q = 0, t = 0).
+def _first_sample_facts(model):
+    p = ROBOT_WINDUP
+    q = qd = np.zeros(2)
+    q_d, qd_d, qdd_d = (np.ravel(a) for a in book_reference()(0.0))
+    v = p["kp"] * (q_d - q) + p["kv"] * (qd_d - qd)
+    low, high = _outer_loop_box(model, q, qd, qdd_d, p["tau_max"])
+    tau = model.M(q) @ (qdd_d + v) + model.N(q, qd)
+    return bool(np.all((v >= low) & (v <= high))), bool(np.all(np.abs(tau) <= p["tau_max"]))
 
 
-def check_4_5_4(outer_loop_limits=None, max_error=None, show=True):
-    """Problem 4.5-4: the limits on the outer loop that the torque limits imply; the protected run.
+def check_4_5_4(outer_loop_limits=None, inside_box=None, torque_within_limits=None, show=True):
+    """Problem 4.5-4: the limits on the outer loop that the torque limits imply.
 
     Parameters
     ----------
@@ -1572,11 +1458,17 @@ def check_4_5_4(outer_loop_limits=None, max_error=None, show=True):
         ``outer_loop_limits(model, q, qd, qdd_d, tau_max) -> (low, high)``,
         the per-joint bounding box of all ``v`` whose computed torque
         ``M(q)(qdd_d + v) + N(q, qd)`` respects ``|tau_i| <= tau_max_i``.
-    max_error : float
-        The max |e| for t >= 0.5 s of ``robot_windup_runs(("mapped",))``
-        with your limits in ``PIDComputedTorque(..., box=outer_loop_limits)``.
+    inside_box : bool
+        At the first sample of :data:`ROBOT_WINDUP` (at rest at q = 0), is the
+        v that the PD part wants inside those limits?
+    torque_within_limits : bool
+        Is the torque that this v needs within ``|tau_i| <= 35`` N m?
     """
-    c = Checklist("Problem 4.5-4")
+    title = "Problem 4.5-4"
+    if _nothing_yet(title, (outer_loop_limits, inside_box, torque_within_limits),
+                    "outer_loop_limits, inside_box_4 and torque_ok_4", show):
+        return False
+    c = Checklist(title)
     arm = book_arm()
     if not _not_done(c, outer_loop_limits, "your function outer_loop_limits(...)"):
         if not callable(outer_loop_limits):
@@ -1592,16 +1484,19 @@ def check_4_5_4(outer_loop_limits=None, max_error=None, show=True):
                 except Exception as exc:      # report, do not raise
                     raised = exc
                     break
-                want_low, want_high = outer_loop_box(arm, q, qd, qdd, lim)
+                want_low, want_high = _outer_loop_box(arm, q, qd, qdd, lim)
                 worst = max(worst, float(np.abs(low - want_low).max()), float(np.abs(high - want_high).max()))
             if raised is not None:
                 c.check(False, "", f"your function raised {type(raised).__name__}: {raised}")
             else:
                 c.check(worst < 1e-8, "the limits are the bounding box of M^-1 (tau - N) - qdd_d over the torque box",
-                        f"the limits differ from the bounding box by up to {worst:.3g} rad/s^2: v = M^-1 (tau - N) "
-                        "- qdd_d, and v_i is extreme when each tau_j sits at the limit with the sign of (M^-1)_ij")
-    if not _not_done(c, max_error, "the max error of the protected run"):
-        want = _mapped_reference_error()
-        c.check(_close(max_error, want, 0.02), f"max |e| after 0.5 s with the mapped limits = {want:.3g} rad",
-                f"expected max |e| after 0.5 s = {want:.3g} rad, got {max_error}")
+                        "the limits are not the tightest per-joint box: v = M^-1 (tau - N) - qdd_d, and v_i is "
+                        "extreme when each tau_j sits at its limit with the sign of (M^-1)_ij")
+    in_box, feasible = _first_sample_facts(arm)
+    if not _not_done(c, inside_box, "True or False for part (b)"):
+        c.check(bool(inside_box) == in_box, "(b) right",
+                "(b) no: compare each v_i with your low_i and high_i at the first sample")
+    if not _not_done(c, torque_within_limits, "True or False for part (c)"):
+        c.check(bool(torque_within_limits) == feasible, "(c) right",
+                "(c) no: compute tau = M(q)(qdd_d + v) + N(q, qd) and compare each |tau_i| with 35 N m")
     return c.done(show)
