@@ -106,7 +106,7 @@ def default_step(Ts, max_step=0.005):
 
 
 def run_digital_ct(Ts, omega_n=10.0, velocity_filter=None, inner_every=1, t_final=10.0,
-                   dt=None, period=2.0, x0=None, arm=None, bound=None):
+                   dt=None, period=2.0, x0=None, arm=None, bound=None, jit=True):
     """Digital PD computed torque (4.5.3) on the book's arm and path.
 
     Critically damped gains ``kp = omega_n^2``, ``kv = 2 omega_n`` (the
@@ -115,7 +115,10 @@ def run_digital_ct(Ts, omega_n=10.0, velocity_filter=None, inner_every=1, t_fina
     (default :func:`default_step`).  ``velocity_filter`` (a
     :class:`ctlib.controllers.VelocityFilter`) makes it the position-only
     controller of Example 4.5-1b.  The arm starts at rest at ``q = 0``
-    unless ``x0`` is given, so ``e_2(0) = 0.1`` rad.
+    unless ``x0`` is given, so ``e_2(0) = 0.1`` rad.  This is the library's
+    own law (:func:`ctlib.controllers.digital_computed_torque`), the
+    reference the checks and tests compare the notebook's laws with;
+    ``jit=False`` runs it in plain Python (no compilation, slower per step).
 
     Returns
     -------
@@ -126,7 +129,7 @@ def run_digital_ct(Ts, omega_n=10.0, velocity_filter=None, inner_every=1, t_fina
     ctl = controllers.digital_computed_torque(arm, kp, kv, velocity_filter=velocity_filter,
                                               inner_every=inner_every)
     dt = default_step(Ts) if dt is None else dt
-    return simulate(arm, ctl, book_reference(period), t_final, dt=dt, Ts=Ts, x0=x0, bound=bound)
+    return simulate(arm, ctl, book_reference(period), t_final, dt=dt, Ts=Ts, x0=x0, bound=bound, jit=jit)
 
 
 def sample_rows(res):
@@ -1186,7 +1189,7 @@ PROBLEM_4_5_1 = {"Ts": 0.02, "dt": 0.005, "nu": 0.1, "t_final": 5.0, "period": 1
 @functools.lru_cache(maxsize=1)
 def _problem_451_runs():
     p = PROBLEM_4_5_1
-    kw = dict(t_final=p["t_final"], dt=p["dt"], period=p["period"])
+    kw = dict(t_final=p["t_final"], dt=p["dt"], period=p["period"], jit=False)   # no compilation
     return {
         "a": run_digital_ct(p["Ts"], velocity_filter=controllers.VelocityFilter(p["nu"]), **kw),
         "b": run_digital_ct(p["Ts"], velocity_filter=controllers.VelocityFilter(p["nu"], initialise=False), **kw),
@@ -1271,19 +1274,13 @@ PROBLEM_4_5_2 = {"omega_n": (10.0, 25.0, 50.0), "periods": tuple(round(0.001 * k
                  "t_final": 10.0, "tolerance": 0.1}
 
 
-def _pd_gravity_run(omega_n, T):
-    """The library's PD-plus-gravity law (4.4.49), sampled every T (reference for check_4_5_2)."""
+def _pd_gravity_works(law, omega_n, T):
+    """Run ``law`` (p = [kp, kv]) sampled every T; True when the worst |e| of the second half is < 0.1 rad."""
     p = PROBLEM_4_5_2
-    arm = book_arm()
     kp, kv = controllers.critical_gains(omega_n)
-    ctl = controllers.pd_gravity(arm, kp, kv)
-    digital_ctl = controllers.Controller(ctl.law, ctl.params, ctl.state, digital=True, model=arm)
-    return simulate(arm, digital_ctl, book_reference(), p["t_final"], dt=default_step(T, 0.001), Ts=T)
-
-
-def _pd_gravity_works(omega_n, T):
-    res = _pd_gravity_run(omega_n, T)
-    return res.ok and res.max_error(PROBLEM_4_5_2["t_final"] / 2) < PROBLEM_4_5_2["tolerance"]
+    ctl = controllers.Controller(law, [kp, kv], digital=True)
+    res = simulate(book_arm(), ctl, book_reference(), p["t_final"], dt=default_step(T, 0.001), Ts=T)
+    return res.ok and res.max_error(p["t_final"] / 2) < p["tolerance"]
 
 
 def _pd_gravity_prediction(omega_n):
@@ -1306,7 +1303,7 @@ def check_4_5_2(law=None, largest_period=None, predicted=None, show=True):
     largest_period : dict
         omega_n -> the largest Ts in PROBLEM_4_5_2["periods"] for which the
         worst |e| over the second half of a 10 s run stays below 0.1 rad.
-        Checked by running the library's own law at that Ts and one grid
+        Checked by running the (checked) ``law`` at that Ts and one grid
         step longer.
     predicted : dict
         omega_n -> the stability limit of the linearised sampled loop (s).
@@ -1317,6 +1314,7 @@ def check_4_5_2(law=None, largest_period=None, predicted=None, show=True):
     c = Checklist(title)
     p = PROBLEM_4_5_2
     arm = book_arm()
+    law_ok = False
     if not _not_done(c, law, "your law function"):
         rng = np.random.default_rng(452)
         worst, raised = 0.0, None
@@ -1333,13 +1331,15 @@ def check_4_5_2(law=None, largest_period=None, predicted=None, show=True):
         if raised is not None:
             c.check(False, "", f"your law raised {type(raised).__name__}: {raised}")
         else:
-            c.check(worst < 1e-9, "the law is kv e' + kp e + G(q) with p = [kp, kv]",
+            law_ok = c.check(worst < 1e-9, "the law is kv e' + kp e + G(q) with p = [kp, kv]",
                     "the law's torque is not kv (qd_d - qd) + kp (q_d - q) + G(q) with kp = p[0], kv = p[1]"
                     " (G = arm.jit.G, bound outside the law)")
     if not _not_done(c, largest_period, "a dict {omega_n: largest Ts}"):
         if not isinstance(largest_period, dict):
             c.check(False, "", f"largest_period should be a dict {{10: ..., 25: ..., 50: ...}}, "
                     f"got {type(largest_period).__name__}")
+        elif not law_ok:
+            c.check(False, "", "largest_period is checked by running your law: get the law right first")
         else:
             grid = list(p["periods"])
             for w in p["omega_n"]:
@@ -1349,9 +1349,9 @@ def check_4_5_2(law=None, largest_period=None, predicted=None, show=True):
                     c.check(False, "", f"ωn = {w:g}: give a period from PROBLEM_4_5_2['periods'] (seconds), got {got!r}")
                     continue
                 T = match[0]
-                works = _pd_gravity_works(w, T)
+                works = _pd_gravity_works(law, w, T)
                 nxt = grid.index(T) + 1
-                next_fails = nxt == len(grid) or not _pd_gravity_works(w, grid[nxt])
+                next_fails = nxt == len(grid) or not _pd_gravity_works(law, w, grid[nxt])
                 c.check(works and next_fails, f"ωn = {w:g}: {_ms(T)} works and the next period on the grid does not",
                         f"ωn = {w:g}: " + ("at your period the worst error is not below 0.1 rad (or the run "
                                            "diverged): try shorter periods" if not works else
