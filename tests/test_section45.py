@@ -3,13 +3,17 @@
 
 Numbers are checked against something computed another way: closed forms
 (the sampled PD boundary 1/omega_n, the BLT frequency warping, the area of
-the mapped torque box), the compiled simulator against the plain-Python
-controller, the arm's forward dynamics, or a signal built by hand.  The
-dashboards are called directly (as a slider move would) and asserted on
-their line data and text; their times are printed, not asserted.
+the mapped torque box), the library's own laws against the laws the
+notebook writes (read from the notebook and run here), the arm's forward
+dynamics, or a signal built by hand.  The dashboards are called directly
+(as a slider move would) with every control off its default, and their
+line data compared with a direct run; their times are printed, not asserted.
 """
 import math
+import pathlib
 import time
+
+import nbformat
 
 import numpy as np
 import pytest
@@ -28,7 +32,28 @@ def arm():
 
 @pytest.fixture(scope="module")
 def study():
-    return s45.sample_period_study((0.005, 0.02, 0.05, 0.1))
+    return {Ts: s45.run_digital_ct(Ts, dt=0.005) for Ts in (0.005, 0.02, 0.05, 0.1)}
+
+
+NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "4.5-digital-control.ipynb"
+NOTEBOOK_DEFINES = ("def digital_ct", "def position_only_ct", "def pi_antiwindup", "def pid_ct_windup")
+
+
+@pytest.fixture(scope="module")
+def nb():
+    """The notebook's laws and runners, executed from its cells (what a student runs)."""
+    import sympy as sp
+
+    arm = s45.book_arm()
+    ns = {"np": np, "math": math, "sp": sp, "ctlib": ctlib, "controllers": controllers, "s45": s45,
+          "dg": digital, "arm": arm, "ref": s45.book_reference(), "M": arm.jit.M, "N": arm.jit.N,
+          "G": arm.jit.G, "inverse_dynamics": arm.jit.inverse_dynamics}
+    cells = [c.source for c in nbformat.read(NOTEBOOK, 4).cells if c.cell_type == "code"]
+    for start in NOTEBOOK_DEFINES:
+        found = [src for src in cells if src.startswith(start)]
+        assert len(found) == 1, start
+        exec(compile(found[0], str(NOTEBOOK), "exec"), ns)
+    return ns
 
 
 def timed(update, **params):
@@ -101,6 +126,35 @@ def test_sample_period_study_reproduces_example_451a(study):
     assert between > 5 * at_k
 
 
+@pytest.mark.parametrize("Ts, m", [(0.02, 1), (0.005, 5)])
+def test_notebook_digital_ct_is_the_library_law(nb, Ts, m):
+    mine = nb["run_ct"](Ts, inner_every=m, t_final=3.0)
+    lib = s45.run_digital_ct(Ts, inner_every=m, t_final=3.0)
+    np.testing.assert_allclose(mine.tau, lib.tau, atol=1e-9)
+    np.testing.assert_allclose(mine.q, lib.q, atol=1e-12)
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(initialise=False), dict(variant=True),
+                                dict(nu=0.5, unit_gain=True, counts_per_rev=1024)])
+def test_notebook_position_only_ct_is_the_library_filter(nb, kw):
+    mine = nb["run_position_only"](0.005, t_final=2.0, **kw)
+    vf = controllers.VelocityFilter(nu=kw.get("nu", 0.1), unit_gain=kw.get("unit_gain", False),
+                                    error_filter=not kw.get("variant", False),
+                                    initialise=kw.get("initialise", True),
+                                    counts_per_rev=kw.get("counts_per_rev"))
+    lib = s45.run_digital_ct(0.005, velocity_filter=vf, t_final=2.0, dt=0.005)
+    np.testing.assert_allclose(mine.tau, lib.tau, atol=1e-8)
+
+
+@pytest.mark.parametrize("alpha, limit", [(1.0, None), (1.0, 1.5), (0.9, 1.5), (0.0, 1.5)])
+def test_notebook_pi_loop_is_the_library_pi(nb, alpha, limit):
+    mine = nb["run_motor"](alpha, limit, t_final=3.0)
+    lib = digital.simulate_dc_motor_pi(u_limit=limit, alpha=alpha, t_final=3.0, substeps=20)
+    np.testing.assert_allclose(mine.omega, lib.omega, atol=1e-12)
+    np.testing.assert_allclose(mine.v, lib.v, atol=1e-12)
+    np.testing.assert_allclose(mine.t, lib.t)
+
+
 def test_linearised_boundary_separates_decay_from_growth():
     """Just inside T = 2/kv the z = -1 mode decays, just outside it grows (the nonlinear arm)."""
     inside = s45.run_digital_ct(0.095, t_final=20.0)
@@ -128,7 +182,7 @@ def test_plot_sample_period_study_draws_every_run(study):
 def test_stability_map_matches_one_over_omega_n():
     Ts = np.array([0.02, 0.05, 0.2])
     w = np.array([2.0, 10.0, 40.0])          # boundaries 500, 100, 25 ms
-    smap = s45.stability_map(Ts, w, t_final=6.0)
+    smap = s45.stability_map(None, Ts, w, t_final=6.0)
     print(f"3 x 3 map: {smap.seconds:.3f} s")
     np.testing.assert_allclose(smap.boundary(), 1 / w)
     expected_diverged = Ts[:, None] > 1 / w[None, :]
@@ -310,11 +364,13 @@ def test_derived_difference_equation_is_what_digital_pi_runs():
     assert sp.simplify(aw["K_z"] - k * (1 + (T / T_I) / (z - 1))) == 0
 
 
-def test_example_452_cases():
-    cases = s45.example_452_cases()
-    assert cases["limit, α = 1 (no protection)"].overshoot() == pytest.approx(10.8, abs=0.05)
+def test_example_452_cases(nb):
+    run = nb["run_motor"]
+    cases = {"no limit": run(substeps=50), "limit, α = 1": run(1.0, 1.5, substeps=50),
+             "limit, α = 0.9": run(0.9, 1.5, substeps=50), "limit, α = 0": run(0.0, 1.5, substeps=50)}
+    assert cases["limit, α = 1"].overshoot() == pytest.approx(10.8, abs=0.05)
     assert cases["limit, α = 0.9"].overshoot() == 0.0
-    assert cases["limit, α = 0 (velocity form)"].settling_time() > cases["limit, α = 0.9"].settling_time()
+    assert cases["limit, α = 0"].settling_time() > cases["limit, α = 0.9"].settling_time()
     assert all(np.abs(r.u).max() <= 1.5 + 1e-12 for label, r in cases.items() if "limit," in label)
     fig, axes = ctlib.plots.new_figure(2, 1)
     s45.plot_example_452(cases, axes)
@@ -328,26 +384,27 @@ def random_state(rng):
     return rng.uniform(-1.5, 1.5, 2), rng.uniform(-2, 2, 2), rng.uniform(-5, 5, 2)
 
 
-def test_outer_loop_box_contains_every_feasible_v_and_is_tight(arm):
+def right_box(model, q, qd, qdd_d, tau_max):
+    """Problem 4.5-4 (a), written here independently of the library."""
+    Minv = np.linalg.inv(model.M(q))
+    c = -Minv @ model.N(q, qd) - qdd_d
+    h = np.abs(Minv) @ np.broadcast_to(tau_max, (2,))
+    return c - h, c + h
+
+
+def test_right_box_contains_every_feasible_v_and_is_tight(arm):
     rng = np.random.default_rng(11)
     for _ in range(5):
         q, qd, qdd = random_state(rng)
         lim = rng.uniform(10, 60, 2)
-        low, high = s45.outer_loop_box(arm, q, qd, qdd, lim)
+        low, high = right_box(arm, q, qd, qdd, lim)
         taus = rng.uniform(-1, 1, (200, 2)) * lim
         vs = np.array([s45.realised_outer_loop(arm, q, qd, qdd, t) for t in taus])
         assert np.all(vs >= low - 1e-9) and np.all(vs <= high + 1e-9)
-        corners = s45.outer_loop_vertices(arm, q, qd, qdd, lim)
+        corners = np.array([s45.realised_outer_loop(arm, q, qd, qdd, sg * lim)
+                            for sg in ([1, 1], [1, -1], [-1, -1], [-1, 1])])
         np.testing.assert_allclose(corners.min(axis=0), low, atol=1e-9)   # touches each face
         np.testing.assert_allclose(corners.max(axis=0), high, atol=1e-9)
-
-
-def test_outer_loop_vertices_area_is_det_minv_times_box_area(arm):
-    q, qd, qdd = np.array([0.2, 0.7]), np.array([0.3, -0.4]), np.array([1.0, -2.0])
-    lim = np.array([35.0, 20.0])
-    x, y = s45.outer_loop_vertices(arm, q, qd, qdd, lim).T
-    area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))   # shoelace
-    assert area == pytest.approx(abs(np.linalg.det(np.linalg.inv(arm.M(q)))) * 4 * lim.prod())
 
 
 def test_realised_outer_loop_inverts_computed_torque(arm):
@@ -356,49 +413,34 @@ def test_realised_outer_loop_inverts_computed_torque(arm):
     v = rng.uniform(-50, 50, 2)
     tau = arm.M(q) @ (qdd + v) + arm.N(q, qd)
     np.testing.assert_allclose(s45.realised_outer_loop(arm, q, qd, qdd, tau), v, atol=1e-10)
-    with pytest.raises(ValueError, match="positive"):
-        s45.outer_loop_box(arm, q, qd, qdd, [-1.0, 2.0])
 
 
 @pytest.mark.parametrize("scheme, anti_windup", [("none", False), ("conditional", True)])
-def test_plain_pid_equals_the_compiled_controller(arm, scheme, anti_windup):
-    p = {**s45.ROBOT_WINDUP, "t_final": 0.6}
-    ref = s45.book_reference()
-    plain = s45.PIDComputedTorque(arm, p["kp"], p["kv"], p["ki"], p["Ts"], p["tau_max"], scheme)
-    compiled = controllers.Controller("computed_torque", p["kp"], p["kv"], p["ki"], model=arm,
-                                      digital=True, anti_windup=anti_windup)
-    kw = dict(dt=p["Ts"], Ts=p["Ts"], tau_max=p["tau_max"])
-    a = ctlib.simulate(arm, plain, ref, p["t_final"], **kw)
-    b = ctlib.simulate(arm, compiled, ref, p["t_final"], **kw)
-    np.testing.assert_allclose(a.q, b.q, atol=1e-9)
-    np.testing.assert_allclose(a.tau, b.tau, atol=1e-7)
-    again = ctlib.simulate(arm, plain, ref, p["t_final"], **kw)      # the controller resets itself
-    np.testing.assert_allclose(again.q, a.q, atol=1e-12)
-
-
-@pytest.mark.parametrize("scheme", s45.PIDComputedTorque.SCHEMES)
-def test_every_scheme_is_plain_pid_when_nothing_saturates(arm, scheme):
+def test_notebook_windup_law_is_the_library_pid(nb, scheme, anti_windup):
     p = s45.ROBOT_WINDUP
-    ref = s45.book_reference()
-    ctl = s45.PIDComputedTorque(arm, p["kp"], p["kv"], p["ki"], p["Ts"], 1e6, scheme)
-    a = ctlib.simulate(arm, ctl, ref, 0.3, dt=p["Ts"], Ts=p["Ts"])
-    b = ctlib.simulate(arm, controllers.Controller("computed_torque", p["kp"], p["kv"], p["ki"], model=arm,
-                                                   digital=True), ref, 0.3, dt=p["Ts"], Ts=p["Ts"])
+    mine = nb["run_windup"](scheme, t_final=0.6)
+    ctl = controllers.digital_computed_torque(s45.book_arm(), p["kp"], p["kv"], ki=p["ki"], anti_windup=anti_windup)
+    lib = ctlib.simulate(s45.book_arm(), ctl, s45.book_reference(), 0.6, dt=p["Ts"], Ts=p["Ts"],
+                         tau_max=p["tau_max"])
+    np.testing.assert_allclose(mine.q, lib.q, atol=1e-9)
+    np.testing.assert_allclose(mine.tau, lib.tau, atol=1e-7)
+
+
+@pytest.mark.parametrize("scheme", ["none", "conditional", "box", "box + conditional", "back-calculation"])
+def test_every_scheme_is_plain_pid_when_nothing_saturates(nb, scheme):
+    p = s45.ROBOT_WINDUP
+    a = nb["run_windup"](scheme, tau_max=1e6, t_final=0.3)
+    b = nb["run_windup"]("none", tau_max=1e6, t_final=0.3)
     np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+    assert p["tau_max"] == 35.0
 
 
-def test_pid_computed_torque_rejects_unknown_scheme(arm):
-    with pytest.raises(ValueError, match="scheme must be one of"):
-        s45.PIDComputedTorque(arm, 1, 1, 1, 0.01, 10.0, "clamp")
-
-
-def test_robot_windup_runs():
-    start = time.perf_counter()
-    runs = s45.robot_windup_runs(("PD only", "none", "conditional", "mapped"))
-    print(f"robot windup runs: {time.perf_counter() - start:.2f} s")
+def test_robot_windup_runs(nb):
+    runs = {k: nb["run_windup"](k) for k in ("PD only", "none", "conditional", "box", "box + conditional")}
     assert runs["none"].max_error(1.0) > 1.0
-    assert all(runs[k].max_error(1.0) < 1e-3 for k in ("conditional", "mapped"))
-    assert s45.settling_time(runs["PD only"]) < s45.settling_time(runs["mapped"]) < s45.settling_time(runs["conditional"])
+    assert all(runs[k].max_error(1.0) < 1e-3 for k in ("conditional", "box + conditional"))
+    assert (s45.settling_time(runs["PD only"]) < s45.settling_time(runs["box + conditional"])
+            < s45.settling_time(runs["conditional"]) < s45.settling_time(runs["box"]))
     assert math.isinf(s45.settling_time(runs["none"]))
     for r in runs.values():
         assert np.abs(r.tau).max() <= s45.ROBOT_WINDUP["tau_max"] + 1e-9
@@ -416,31 +458,53 @@ def test_plot_outer_loop_set_realised_point_is_feasible(arm):
     fig, (ax,) = ctlib.plots.new_figure(1, 1)
     q = qd = np.zeros(2)
     qdd = np.array([0.0, -np.pi ** 2 * 0.1])
-    v_real = s45.plot_outer_loop_set(ax, arm, q, qd, qdd, 35.0, np.array([31.0, 250.0]))
+    v_real = s45.plot_outer_loop_set(ax, arm, q, qd, qdd, 35.0, np.array([31.0, 250.0]), right_box)
     tau = arm.M(q) @ (qdd + v_real) + arm.N(q, qd)
     assert np.all(np.abs(tau) <= 35.0 + 1e-9) and np.isclose(np.abs(tau).max(), 35.0)
+    corners = ax.patches[0].get_xy()                    # the parallelogram: each corner at the limits
+    for v in corners[:4]:
+        tau_c = arm.M(q) @ (qdd + v) + arm.N(q, qd)
+        np.testing.assert_allclose(np.abs(tau_c), 35.0, rtol=1e-9)
 
 
 # ---------------------------------------------------------------------------
 # Dashboards: call update as a slider would; assert on lines and text
 # ---------------------------------------------------------------------------
 def test_sampling_dashboard():
-    update, fig = s45.sampling_dashboard()
+    update, fig = s45.sampling_dashboard(s45.run_digital_ct)
     text = timed(update)
     assert "inside the unit circle" in text and "stable for T < 100 ms" in text
-    ax_e = fig.axes[0]
+    ax_e, ax_t = fig.axes[:2]
     t, e2 = ax_e.get_lines()[1].get_data()
     assert t[-1] == pytest.approx(10.0) and abs(e2[0] - 0.1) < 1e-12
     samples = ax_e.get_lines()[3].get_xdata()
     np.testing.assert_allclose(np.diff(samples), 0.02)
+    # every control off its default: the lines are a direct run at those values
+    text = timed(update, Ts=0.05, omega_n=12.0, inner_every=3, q2_start=0.05, start_moving=True)
+    direct = s45.run_digital_ct(0.05, omega_n=12.0, inner_every=3, t_final=10.0,
+                                x0=[0.0, 0.05, 0.1 * np.pi, 0.0])
+    for j in range(2):
+        np.testing.assert_array_equal(ax_e.get_lines()[j].get_ydata(), direct.e[:, j])
+        np.testing.assert_array_equal(ax_t.get_lines()[j].get_ydata(), direct.tau[:, j])
+    assert "moving with the path" in ax_e.get_title()
     text = timed(update, Ts=0.1, omega_n=10.0, inner_every=1)
     assert "ON the unit circle" in text and "alternates at 100 %" in text
+    at_rest = np.abs(ax_t.get_lines()[1].get_ydata()).max()
+    timed(update, Ts=0.1, q2_start=0.1, start_moving=True)          # on the path: a weak excitation
+    assert np.abs(np.diff(ax_t.get_lines()[1].get_ydata()[-200:])).max() < 0.2 * at_rest
     text = timed(update, Ts=0.105)
     assert text.startswith("Ts = 105 ms") and "unstable: diverged at t =" in text
     text = timed(update, Ts=0.05, omega_n=25.0, inner_every=10)
     assert "OUTSIDE" in text and "unstable" in text
     dash = Dashboard(update, fig, **s45.SAMPLING_CONTROLS)
     assert dash.error is None and "linearised eigenvalues" in dash.text
+
+
+def test_sampling_dashboard_runs_the_notebook_law(nb):
+    update, fig = s45.sampling_dashboard(nb["run_ct"], t_final=2.0)
+    timed(update, Ts=0.04, omega_n=8.0, inner_every=2, q2_start=-0.1)
+    direct = s45.run_digital_ct(0.04, omega_n=8.0, inner_every=2, t_final=2.0, x0=[0.0, -0.1, 0.0, 0.0])
+    np.testing.assert_allclose(fig.axes[0].get_lines()[1].get_ydata(), direct.e[:, 1], atol=1e-12)
 
 
 def test_encoder_dashboard():
@@ -460,8 +524,14 @@ def test_encoder_dashboard():
     assert dash.error is None and "4096 counts/rev" in fig.axes[0].get_title()
 
 
+def library_position_only(Ts, nu=0.1, unit_gain=False, initialise=True, variant=False,
+                          counts_per_rev=None, t_final=10.0):
+    vf = controllers.VelocityFilter(nu, unit_gain, not variant, initialise, counts_per_rev)
+    return s45.run_digital_ct(Ts, velocity_filter=vf, t_final=t_final, dt=0.005)
+
+
 def test_position_only_dashboard():
-    update, fig = s45.position_only_dashboard()
+    update, fig = s45.position_only_dashboard(library_position_only, s45.run_digital_ct)
     text = timed(update)
     assert "max |e| for t >= 1 s" in text and "peak |tau| 78.6 N m" in text
     text = timed(update, initialise=False)
@@ -470,10 +540,16 @@ def test_position_only_dashboard():
     text = timed(update, velocity_error="variant")
     got = float(text.split("t >= 1 s: ")[1].split(" rad")[0])
     assert got == pytest.approx(0.0061, rel=0.05)
-    text = timed(update, Ts=0.02, nu=0.5, counts_per_rev=256)
+    # every control off its default
+    timed(update, Ts=0.02, nu=0.5, counts_per_rev=256, velocity_error="variant", initialise=False,
+          unit_gain=True)
     assert "256 counts/rev" in fig.axes[0].get_title()
-    t, e1 = fig.axes[0].get_lines()[0].get_data()
-    assert t.size == e1.size > 100
+    direct = library_position_only(0.02, 0.5, True, False, True, 256, t_final=5.0)
+    base = s45.run_digital_ct(0.02, t_final=5.0)
+    for j in range(2):
+        np.testing.assert_array_equal(fig.axes[0].get_lines()[j].get_ydata(), direct.e[:, j])
+        np.testing.assert_array_equal(fig.axes[1].get_lines()[j].get_ydata(), direct.tau[:, j])
+    np.testing.assert_array_equal(fig.axes[0].get_lines()[2].get_ydata(), base.e[:, 1])
     dash = Dashboard(update, fig, **s45.POSITION_ONLY_CONTROLS)
     assert dash.error is None
     dash._call(velocity_error="bogus")
@@ -494,28 +570,52 @@ def test_bode_dashboard():
     assert fig.axes[0].get_lines()[2].get_xdata()[0] == pytest.approx(np.pi / 0.05)
 
 
+def library_motor(alpha=1.0, u_limit=None, t_final=8.0):
+    return digital.simulate_dc_motor_pi(u_limit=u_limit, alpha=alpha, t_final=t_final, substeps=20)
+
+
 def test_pi_antiwindup_dashboard():
-    update, fig = s45.pi_antiwindup_dashboard()
+    update, fig = s45.pi_antiwindup_dashboard(library_motor)
     text = timed(update)
     assert text.startswith("overshoot 0.00 %") and "2.41 s" in text
     text = timed(update, alpha=1.0, u_limit=1.5, saturation=True)
     assert text.startswith("overshoot 10.84 %")
     u, v = (fig.axes[1].get_lines()[i].get_ydata() for i in (1, 2))   # applied input, controller output
     assert np.abs(u).max() == pytest.approx(1.5) and v.max() > 2.0    # v winds up beyond the limit
+    text = timed(update, alpha=0.5, u_limit=2.0, saturation=True)     # both sliders off their defaults
+    direct = library_motor(0.5, 2.0)
+    np.testing.assert_array_equal(fig.axes[0].get_lines()[1].get_ydata(), direct.omega)
+    np.testing.assert_array_equal(fig.axes[1].get_lines()[2].get_ydata(), direct.v)
     text = timed(update, saturation=False)
     assert text.startswith("overshoot 0.12 %")
+    np.testing.assert_array_equal(fig.axes[0].get_lines()[1].get_ydata(), library_motor(0.9, None).omega)
     text = timed(update, u_limit=0.9)
     assert "cannot be reached" in text
 
 
-def test_robot_windup_dashboard():
-    update, fig = s45.robot_windup_dashboard()
+def test_pi_antiwindup_dashboard_runs_the_notebook_loop(nb):
+    update, fig = s45.pi_antiwindup_dashboard(nb["run_motor"])
+    timed(update, alpha=0.3, u_limit=1.2)
+    np.testing.assert_allclose(fig.axes[0].get_lines()[1].get_ydata(), library_motor(0.3, 1.2).omega, atol=1e-12)
+
+
+def test_robot_windup_dashboard(nb):
+    update, fig = s45.robot_windup_dashboard(nb["run_windup"])
     text = timed(update)
     assert "none: does not settle" in text and "conditional: settles" in text
     e1_none = fig.axes[0].get_lines()[1].get_ydata()
     assert np.abs(e1_none).max() > 0.4
+    timed(update, ki=30000.0, tau_max=50.0)                           # both sliders off their defaults
+    for i, scheme in enumerate(("PD only", "none", "conditional", "box + conditional", "back-calculation")):
+        direct = nb["run_windup"](scheme, ki=30000.0, tau_max=50.0, t_final=2.0)
+        np.testing.assert_array_equal(fig.axes[0].get_lines()[i].get_ydata(), direct.e[:, 0])
+        np.testing.assert_array_equal(fig.axes[2].get_lines()[i].get_ydata(), direct.tau[:, 0])
+    lib = ctlib.simulate(s45.book_arm(), controllers.digital_computed_torque(
+        s45.book_arm(), 2500.0, 100.0, ki=30000.0, anti_windup=True), s45.book_reference(), 2.0,
+        dt=0.005, Ts=0.005, tau_max=50.0)
+    np.testing.assert_allclose(fig.axes[1].get_lines()[2].get_ydata(), lib.e[:, 1], atol=1e-9)
     text = timed(update, ki=0.0, tau_max=100.0)
-    assert text.count("settles (|e| < 0.01 rad)") == 3
+    assert text.count("settles (|e| < 0.01 rad)") == 5
     dash = Dashboard(update, fig, **s45.ROBOT_WINDUP_CONTROLS)
     dash._call(ki=300000.0, tau_max=35.0)
     assert "unstable even without limits: k_i = 300000 >= k_p k_v = 250000" in dash.text
@@ -535,7 +635,8 @@ def test_checks_are_found_by_ctlib_exercises():
 @pytest.mark.parametrize("check", [s45.check_4_5_1, s45.check_4_5_2, s45.check_4_5_3, s45.check_4_5_4])
 def test_placeholders_are_not_done(check, capsys):
     assert check() is False
-    assert "not done yet" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "not done yet" in out and out.count("\n") == 1          # one line
 
 
 def problem_451_answers(arm, period=1.0):
@@ -558,20 +659,41 @@ def test_check_4_5_1(arm, capsys):
     assert not s45.check_4_5_1(wrong, wrong_xy, peak, var)
     out = capsys.readouterr().out
     assert "desired path should be 0.1 sin(2 pi t / 1 s)" in out
-    assert not s45.check_4_5_1(res, xy[:, ::-1], 2 * peak, None)
+    assert not s45.check_4_5_1(res, xy[:, ::-1], 2 * peak, 3 * var)
     out = capsys.readouterr().out
-    assert "does not match the forward kinematics" in out and "expected a peak |tau|" in out
-    assert "not done yet: replace the placeholder (None) by the error of part (c)" in out
+    assert "does not match the forward kinematics" in out and "not the peak torque" in out
+    assert "not the variant's error" in out
+    assert f"{peak:.4g}" not in out and f"{var:.3g}" not in out       # hints, never the values
+    assert not s45.check_4_5_1(res, xy, peak, None)
+    assert "not done yet: replace the placeholder (None) by the error of part (c)" in capsys.readouterr().out
+
+
+G_BOOK = s45.book_arm().jit.G
+
+
+def pd_gravity_law(t, q, qd, q_d, qd_d, qdd_d, p):
+    return p[1] * (qd_d - qd) + p[0] * (q_d - q) + G_BOOK(q)
+
+
+def pd_no_gravity(t, q, qd, q_d, qd_d, qdd_d, p):
+    return p[1] * (qd_d - qd) + p[0] * (q_d - q)
 
 
 def test_check_4_5_2(capsys):
-    right = {10: 0.01, 25: 0.005, 50: 0.002}
+    right = {10: 0.017, 25: 0.006, 50: 0.003}       # 17 ms works and 18 ms fails, as the issue measured
     predicted = {w: s45._pd_gravity_prediction(w) for w in (10.0, 25.0, 50.0)}
     assert predicted[10.0] == pytest.approx((3 - np.sqrt(8)) / 10, rel=1e-9)    # 2 mu_min / kv
-    assert s45.check_4_5_2(right, predicted)
-    assert not s45.check_4_5_2({**right, 50: 0.005}, {w: 1 / w for w in (10, 25, 50)})
+    assert s45.check_4_5_2(pd_gravity_law, right, predicted)
+    capsys.readouterr()
+    assert not s45.check_4_5_2(pd_gravity_law, {**right, 10: 0.018, 50: 0.002}, {w: 1 / w for w in (10, 25, 50)})
     out = capsys.readouterr().out
-    assert "ωn = 50: expected 2 ms, got 0.005" in out and "largest eigenvalue of M^-1" in out
+    assert "ωn = 10: at your period the worst error is not below 0.1 rad" in out
+    assert "ωn = 50: the next longer period on the grid works too" in out
+    assert "largest eigenvalue of M^-1" in out
+    assert "17 ms" not in out and "3 ms" not in out                     # hints, never the values
+    assert not s45.check_4_5_2(pd_no_gravity, right, predicted)
+    out = capsys.readouterr().out
+    assert "G(q)" in out and "get the law right first" in out
 
 
 def test_check_4_5_3(capsys):
@@ -604,24 +726,15 @@ def test_check_4_5_3(capsys):
 
 
 def test_check_4_5_4(arm, capsys):
-    def right(model, q, qd, qdd_d, tau_max):
-        Minv = np.linalg.inv(model.M(q))
-        c = -Minv @ model.N(q, qd) - qdd_d
-        h = np.abs(Minv) @ np.broadcast_to(tau_max, (2,))
-        return c - h, c + h
-
     def no_abs(model, q, qd, qdd_d, tau_max):
         Minv = np.linalg.inv(model.M(q))
         c = -Minv @ model.N(q, qd) - qdd_d
         h = np.abs(Minv @ np.broadcast_to(tau_max, (2,)))
         return c - h, c + h
 
-    p = s45.ROBOT_WINDUP
-    ctl = s45.PIDComputedTorque(arm, p["kp"], p["kv"], p["ki"], p["Ts"], p["tau_max"], "mapped", box=right)
-    res = ctlib.simulate(arm, ctl, s45.book_reference(), p["t_final"], dt=p["Ts"], Ts=p["Ts"],
-                         tau_max=p["tau_max"])
-    assert s45.check_4_5_4(right, res.max_error(0.5))
+    assert s45.check_4_5_4(right_box, True, False)     # the wanted v is in the box, its torque is not feasible
     capsys.readouterr()
-    assert not s45.check_4_5_4(no_abs, 2 * res.max_error(0.5))
+    assert not s45.check_4_5_4(no_abs, False, True)
     out = capsys.readouterr().out
-    assert "differ from the bounding box" in out and "expected max |e| after 0.5 s" in out
+    assert "not the tightest per-joint box" in out
+    assert "(b) no: compare each v_i" in out and "(c) no: compute tau" in out
