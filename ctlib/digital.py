@@ -22,7 +22,7 @@ Actuator limits and anti-windup (4.5.21)-(4.5.24), Example 4.5-2
     :class:`DCMotorPIResponse`.
 
 The sampled error of digital PD computed torque, Example 4.5-1a
-    :func:`derive_sampled_pd_error`, :func:`sampled_pd_error_matrix`,
+    :func:`sampled_pd_error_matrix` (derived in sympy in the notebook),
     :func:`sampled_pd_error_ss`, :func:`largest_stable_period`,
     :func:`sampled_pd_modes`.
 
@@ -60,7 +60,6 @@ __all__ = [
     "simulate_dc_motor_pi",
     "DCMotorPIResponse",
     # sampled PD computed torque, Example 4.5-1a
-    "derive_sampled_pd_error",
     "sampled_pd_error_matrix",
     "sampled_pd_error_ss",
     "largest_stable_period",
@@ -915,52 +914,6 @@ def simulate_dc_motor_pi(k=3.318, T_I=1.0, T=0.05, u_limit=None, alpha=1.0, r=1.
 # ---------------------------------------------------------------------------
 # Sampled error of digital PD computed torque (Example 4.5-1a)
 # ---------------------------------------------------------------------------
-def derive_sampled_pd_error():
-    """Derive the sampled error map of digital PD computed torque with sympy.
-
-    With an exact model and the torque held between samples, to first order
-    each joint error obeys ``e'' = -kp e_k - kv e'_k`` on ``[kT, (k+1)T)``:
-    the double integrator ``A = [[0, 1], [0, 0]]``, ``B = [0, 1]^T`` driven
-    by the held PD input.  Its exact ZOH discretisation is
-    ``Phi = exp(A T)``, ``Gamma = int_0^T exp(A t) B dt``, and the closed loop
-    is ``Phi_cl = Phi - Gamma [kp, kv]``.
-
-    Returns
-    -------
-    dict
-        ``symbols`` ``(kp, kv, T, z)``; ``Phi``, ``Gamma``, ``Phi_cl``;
-        ``charpoly`` ``det(z I - Phi_cl)``; ``T_flip``, the T that puts a root
-        at ``z = -1`` (``2/kv``); ``T_unit_det``, the T with
-        ``det Phi_cl = 1`` (``2 kv / kp``); ``flip_eigenvector`` at
-        ``T = 2/kv``; ``observability_det`` of ``[C; C Phi_cl]`` with
-        ``C = [1, 0]``.
-    """
-    import sympy as sp
-
-    kp, kv, T, t, z = sp.symbols("k_p k_v T t z", positive=True)
-    A = sp.Matrix([[0, 1], [0, 0]])
-    B = sp.Matrix([0, 1])
-    Phi = (A * T).exp()
-    Gamma = sp.integrate((A * t).exp() * B, (t, 0, T))
-    Phi_cl = sp.simplify(Phi - Gamma * sp.Matrix([[kp, kv]]))
-    charpoly = sp.expand((z * sp.eye(2) - Phi_cl).det())
-    T_flip = sp.solve(charpoly.subs(z, -1), T)
-    T_unit_det = sp.solve(sp.Eq(Phi_cl.det(), 1), T)
-    flip_vector = (Phi_cl + sp.eye(2)).subs(T, 2 / kv).nullspace()[0]
-    C = sp.Matrix([[1, 0]])
-    return {
-        "symbols": (kp, kv, T, z),
-        "Phi": Phi,
-        "Gamma": Gamma,
-        "Phi_cl": Phi_cl,
-        "charpoly": sp.collect(charpoly, z),
-        "T_flip": T_flip[0],
-        "T_unit_det": T_unit_det[0],
-        "flip_eigenvector": flip_vector,
-        "observability_det": sp.factor(sp.Matrix.vstack(C, C * Phi_cl).det()),
-    }
-
-
 def _check_pd_gains(kp, kv):
     if not (np.isfinite(kp) and kp > 0 and np.isfinite(kv) and kv > 0):
         raise ValueError(f"the PD gains must be finite and > 0, got kp={kp!r}, kv={kv!r}")
@@ -975,7 +928,7 @@ def sampled_pd_error_matrix(kp, kv, T):
                   [-kp T,         1 - kv T    ]]
 
     the exact ZOH discretisation of ``e'' = -kp e_k - kv e'_k`` (see
-    :func:`derive_sampled_pd_error`).  It applies to each joint separately.
+    the notebook derives it in sympy).  It applies to each joint separately.
 
     Parameters
     ----------

@@ -404,14 +404,17 @@ def test_sampled_pd_matrix_equals_numerical_zoh(kp, kv, T):
     np.testing.assert_allclose(sys_d.A, expected, atol=1e-14)
 
 
-def test_sympy_sampled_pd_derivation():
-    d = dg.derive_sampled_pd_error()
-    kp, kv, T, _ = d["symbols"]
+def test_sampled_pd_matrix_is_the_zero_order_hold_of_the_double_integrator():
+    """Phi - Gamma K with Phi = e^{AT}, Gamma = int_0^T e^{At} B dt (derived here with sympy)."""
+    import sympy as sp
+
+    kp, kv, T, t = sp.symbols("k_p k_v T t", positive=True)
+    A, B = sp.Matrix([[0, 1], [0, 0]]), sp.Matrix([0, 1])
+    Gamma = sp.integrate((A * t).exp() * B, (t, 0, T))
+    Phi_cl = (A * T).exp() - Gamma * sp.Matrix([[kp, kv]])
     values = {kp: 100.0, kv: 20.0, T: 0.037}
-    Phi_cl = np.array(d["Phi_cl"].subs(values).evalf(), dtype=float)
-    np.testing.assert_allclose(Phi_cl, dg.sampled_pd_error_matrix(100.0, 20.0, 0.037), rtol=1e-12)
-    assert d["T_flip"] == 2 / kv and d["T_unit_det"] == 2 * kv / kp
-    assert list(d["flip_eigenvector"]) == [0, 1]
+    np.testing.assert_allclose(np.array(Phi_cl.subs(values).evalf(), dtype=float),
+                               dg.sampled_pd_error_matrix(100.0, 20.0, 0.037), rtol=1e-12)
 
 
 def test_book_gains_have_eigenvalue_minus_one_at_T_0_1():
