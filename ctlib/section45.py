@@ -16,8 +16,7 @@ what is not lesson content:
   4.5.5-4.5.6), the stability map (:func:`stability_map`, which runs the
   notebook's law);
 * encoder records and the three velocity estimators side by side
-  (:func:`encoder_record`, :func:`estimate_velocities`,
-  :func:`derive_velocity_filter`);
+  (:func:`encoder_record`, :func:`estimate_velocities`);
 * Example 4.5-1b: the first-sample torque without initialisation and the
   error of the variant ``e'_k = qd_d_k - v_k`` (closed forms);
 * the digital PID checks against python-control;
@@ -54,7 +53,7 @@ __all__ = [
     # stability map
     "StabilityMap", "stability_map", "plot_stability_map", "boundary_agreement",
     # encoders and velocity estimates
-    "EncoderRecord", "encoder_record", "estimate_velocities", "derive_velocity_filter",
+    "EncoderRecord", "encoder_record", "estimate_velocities",
     "plot_ramp_estimates", "plot_position_only",
     # Example 4.5-1b
     "uninitialised_first_torque", "qdot_variant_error",
@@ -440,45 +439,6 @@ def estimate_velocities(record, nu=0.1, unit_gain=False, tracking_index=None):
     info = {"alpha": a, "beta": b, "tracking_index": tracking_index,
             "dc_gain": 1.0 if unit_gain else 1.0 / (1.0 - nu), "rms": rms}
     return est, info
-
-
-def derive_velocity_filter():
-    """The filtered derivative (4.5.7) as a transfer function, with sympy.
-
-    ``v_k = nu v_{k-1} + g (q_k - q_{k-1})/T`` gives
-    ``H(z) = g (1 - z^-1) / (T (1 - nu z^-1))``.  Putting ``z = exp(sT)``
-    and expanding for small ``sT``::
-
-        H = g/(1 - nu) * s * (1 - s T (1 + nu) / (2 (1 - nu)) + ...)
-
-    i.e. a differentiator with gain ``g/(1 - nu)`` (the DC gain on a ramp)
-    and a lag of ``T (1 + nu) / (2 (1 - nu))`` seconds.
-
-    Returns
-    -------
-    dict
-        ``symbols`` ``(nu, T, z, s, g)``; ``H``; ``gain`` (``g/(1 - nu)``);
-        ``delay``; ``pole`` (``nu``); ``printed_gain`` (``g = 1``) and
-        ``unit_g`` (the ``g`` giving gain 1).
-    """
-    import sympy as sp
-
-    nu, T, g = sp.symbols("nu T g", positive=True)
-    z, s = sp.symbols("z s")
-    H = g * (1 - 1 / z) / (T * (1 - nu / z))
-    H_s = sp.series(H.subs(z, sp.exp(s * T)), s, 0, 3).removeO()
-    gain = sp.simplify(H_s.coeff(s, 1))
-    delay = sp.simplify(-H_s.coeff(s, 2) / gain)
-    pole = sp.solve(sp.denom(sp.together(H)), z)
-    return {
-        "symbols": (nu, T, z, s, g),
-        "H": H,
-        "gain": gain,
-        "delay": delay,
-        "pole": [p for p in pole if p != 0][0],
-        "printed_gain": gain.subs(g, 1),
-        "unit_g": sp.solve(sp.Eq(gain, 1), g)[0],
-    }
 
 
 def plot_ramp_estimates(ax, nu=0.1, T=0.005, slope=0.5, n=40):

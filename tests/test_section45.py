@@ -257,21 +257,13 @@ def test_alpha_beta_beats_the_difference_on_a_coarse_noisy_encoder():
     assert (a, b) == (info["alpha"], info["beta"])
 
 
-def test_derived_velocity_filter_gain_and_lag_match_the_frequency_response():
-    import sympy as sp
-
-    vf = s45.derive_velocity_filter()
-    nu, T, z, s, g = vf["symbols"]
-    assert sp.simplify(vf["gain"] - g / (1 - nu)) == 0
-    assert vf["pole"] == nu and sp.simplify(vf["unit_g"] - (1 - nu)) == 0
-    # numerically: H(e^{jwT}) / (jw) ~ gain * exp(-jw delay) at low frequency
+def test_velocity_filter_gain_and_lag_match_the_frequency_response():
+    """The notebook's sympy result (gain 1/(1 - nu), lag T(1 + nu)/(2(1 - nu))) against H(e^{jwT})."""
     nu_v, T_v, w = 0.3, 0.01, 0.5
     zz = np.exp(1j * w * T_v)
     H = (1 - 1 / zz) / (T_v * (1 - nu_v / zz))
-    gain = float(vf["gain"].subs({nu: nu_v, g: 1}))
-    delay = float(vf["delay"].subs({nu: nu_v, T: T_v}))
-    assert abs(H / (1j * w)) == pytest.approx(gain, rel=1e-3)
-    assert -np.angle(H / (1j * w)) / w == pytest.approx(delay, rel=1e-3)
+    assert abs(H / (1j * w)) == pytest.approx(1 / (1 - nu_v), rel=1e-3)
+    assert -np.angle(H / (1j * w)) / w == pytest.approx(T_v * (1 + nu_v) / (2 * (1 - nu_v)), rel=1e-3)
 
 
 def test_plot_ramp_estimates_settle_at_the_dc_gains():
