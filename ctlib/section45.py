@@ -20,8 +20,7 @@ what is not lesson content:
 * Example 4.5-1b: the first-sample torque without initialisation and the
   error of the variant ``e'_k = qd_d_k - v_k`` (closed forms);
 * the digital PID checks against python-control;
-* anti-windup: the sympy reading of Example 4.5-2
-  (:func:`derive_antiwindup_pi`), figures for the DC motor and the robot,
+* anti-windup: figures for the DC motor and the robot,
   :func:`realised_outer_loop`;
 * the dashboards, each ``factory(run, ...) -> (update, fig)`` for
   :class:`ctlib.dashboards.Dashboard`, where ``run`` is the notebook's own
@@ -60,7 +59,6 @@ __all__ = [
     # digital PID
     "OUTER_PID", "tustin_comparison", "pid_difference_vs_transfer", "pid_frequency_response",
     # anti-windup
-    "derive_antiwindup_pi",
     "plot_example_452", "realised_outer_loop",
     "ROBOT_WINDUP", "settling_time", "plot_outer_loop_set", "plot_robot_windup",
     # dashboards
@@ -603,61 +601,6 @@ def pid_frequency_response(k, T_I, T_D, N, T, omega):
 # ---------------------------------------------------------------------------
 # Anti-windup: Example 4.5-2 read with sympy
 # ---------------------------------------------------------------------------
-def derive_antiwindup_pi():
-    """Turn the anti-windup PI of Example 4.5-2 into difference equations with sympy.
-
-    Writes the polynomials in the delay ``d = z^-1``: ``R = 1 - d``,
-    ``S = k (1 + (-1 + T/T_I) d)`` (eq. (2)), ``A_0 = 1 - alpha d`` (eq. (4)),
-    and reads (4.5.23) ``A_0 v = S e + (A_0 - R) u`` off term by term.
-
-    Returns
-    -------
-    dict
-        ``symbols`` ``(k, T, T_I, alpha, d, z)``; ``difference``: the
-        coefficients of ``v_k`` = sum of terms, keyed ``"v[k-1]"``,
-        ``"e[k]"``, ``"e[k-1]"``, ``"u[k-1]"``; ``delays``: which power of
-        ``d`` each term has (1 means one sample old, so eq. (7)'s printed
-        ``e_{k+1}``, ``u_{k+1}`` would be a power of -1, one sample in the
-        future); ``unsaturated_is_eq3``: with ``u = v``, (4.5.23) is
-        ``R v = S e`` again; ``K_z``: ``S/R`` with ``d = 1/z``;
-        ``K_z_is_eq1``: it equals eq. (1), ``k (1 + (T/T_I)/(z - 1))``;
-        ``position_form`` and ``velocity_form``: the difference equation at
-        ``alpha = 1`` and ``alpha = 0``.
-    """
-    import sympy as sp
-
-    k, T, T_I, alpha = sp.symbols("k T T_I alpha", positive=True)
-    d, z = sp.symbols("d z")
-    R = 1 - d
-    S = k * (1 + (-1 + T / T_I) * d)
-    A0 = 1 - alpha * d
-    rhs_v = sp.expand(1 - A0)            # v_k = (1 - A0) v + S e + (A0 - R) u
-    rhs_e = sp.expand(S)
-    rhs_u = sp.expand(A0 - R)
-    difference = {
-        "v[k-1]": rhs_v.coeff(d, 1),
-        "e[k]": rhs_e.coeff(d, 0),
-        "e[k-1]": rhs_e.coeff(d, 1),
-        "u[k-1]": rhs_u.coeff(d, 1),
-    }
-    delays = {"v": sp.Poly(rhs_v, d).monoms()[0][0], "u": sp.Poly(rhs_u, d).monoms()[0][0],
-              "e": [m[0] for m in sp.Poly(rhs_e, d).monoms()]}
-    v = sp.Symbol("v")
-    unsat = sp.expand(A0 * v - (A0 - R) * v - R * v) == 0
-    K_z = sp.simplify((S / R).subs(d, 1 / z))
-    eq1 = k * (1 + (T / T_I) / (z - 1))
-    return {
-        "symbols": (k, T, T_I, alpha, d, z),
-        "difference": difference,
-        "delays": delays,
-        "unsaturated_is_eq3": unsat,
-        "K_z": K_z,
-        "K_z_is_eq1": sp.simplify(K_z - eq1) == 0,
-        "position_form": {key: c.subs(alpha, 1) for key, c in difference.items()},
-        "velocity_form": {key: c.subs(alpha, 0) for key, c in difference.items()},
-    }
-
-
 def plot_example_452(cases, axes):
     """Speed and input of each case (cf. Figure 4.5.10); ``axes`` = (speed axis, input axis)."""
     ax_w, ax_u = axes

@@ -334,26 +334,18 @@ def test_blt_frequency_warping(T):
 # ---------------------------------------------------------------------------
 # Anti-windup: Example 4.5-2
 # ---------------------------------------------------------------------------
-def test_derived_difference_equation_is_what_digital_pi_runs():
-    import sympy as sp
-
-    aw = s45.derive_antiwindup_pi()
-    k, T, T_I, alpha, d, z = aw["symbols"]
-    assert aw["delays"]["v"] == aw["delays"]["u"] == 1 and sorted(aw["delays"]["e"]) == [0, 1]
-    assert aw["unsaturated_is_eq3"] and aw["K_z_is_eq1"]
-    assert aw["position_form"]["u[k-1]"] == 0 and aw["velocity_form"]["v[k-1]"] == 0
-    vals = {k: 3.318, T: 0.05, T_I: 1.0, alpha: 0.7}
-    c = {key: float(expr.subs(vals)) for key, expr in aw["difference"].items()}
-    pi = digital.DigitalPI(3.318, 1.0, 0.05, limits=1.5, alpha=0.7)
+def test_difference_equation_of_example_452_is_what_digital_pi_runs():
+    """v_k = alpha v_{k-1} + k e_k + k(-1 + T/T_I) e_{k-1} + (1 - alpha) u_{k-1}, the notebook's reading."""
+    k, T, T_I, alpha = 3.318, 0.05, 1.0, 0.7
+    pi = digital.DigitalPI(k, T_I, T, limits=1.5, alpha=alpha)
     e = np.random.default_rng(3).uniform(-1, 1, 60)
     v_prev = u_prev = e_prev = 0.0
     for e_k in e:
         u = float(pi.update(e_k))
-        v = c["v[k-1]"] * v_prev + c["e[k]"] * e_k + c["e[k-1]"] * e_prev + c["u[k-1]"] * u_prev
+        v = alpha * v_prev + k * e_k + k * (-1 + T / T_I) * e_prev + (1 - alpha) * u_prev
         assert v == pytest.approx(float(pi.v), abs=1e-12)
         v_prev, u_prev, e_prev = v, min(max(v, -1.5), 1.5), e_k
         assert u == pytest.approx(u_prev)
-    assert sp.simplify(aw["K_z"] - k * (1 + (T / T_I) / (z - 1))) == 0
 
 
 def test_example_452_cases(nb):
