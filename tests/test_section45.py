@@ -502,6 +502,11 @@ def test_encoder_dashboard():
     text = timed(update, counts_per_rev=65536, noise_counts=1.0, nu=0.5, unit_gain=True, T=0.002)
     assert "DC gain 1.000" in text
     assert ax_v.get_lines()[0].get_xdata()[1] == pytest.approx(0.002)
+    rec = s45.encoder_record(65536, 0.002, 1.0)                      # every control off its default
+    est, _ = s45.estimate_velocities(rec, 0.5, True)
+    for i, name in enumerate(("difference", "filtered", "alpha-beta")):
+        np.testing.assert_array_equal(ax_v.get_lines()[1 + i].get_ydata(), est[name])
+        np.testing.assert_array_equal(fig.axes[1].get_lines()[i].get_ydata(), est[name] - rec.qd)
     dash = Dashboard(update, fig, **s45.encoder_controls())
     assert dash.error is None
     dash.refresh(counts_per_rev=4096)
@@ -549,6 +554,10 @@ def test_bode_dashboard():
     w = d_mag.get_xdata()[10]
     _, Kz = s45.pid_frequency_response(**s45.OUTER_PID, T=0.01, omega=[w])
     assert d_mag.get_ydata()[10] == pytest.approx(20 * np.log10(abs(Kz[0])))
+    timed(update, Ts=0.02, N=5.0)                                    # both sliders off their defaults
+    d_mag = fig.axes[0].get_lines()[1]
+    _, Kz = s45.pid_frequency_response(**{**s45.OUTER_PID, "N": 5.0}, T=0.02, omega=d_mag.get_xdata())
+    np.testing.assert_allclose(d_mag.get_ydata(), 20 * np.log10(np.abs(Kz)))
     text = timed(update, Ts=0.05, N=10.0)
     assert "ν < 0" in text
     assert fig.axes[0].get_lines()[2].get_xdata()[0] == pytest.approx(np.pi / 0.05)
