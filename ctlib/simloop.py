@@ -29,7 +29,7 @@ from numba import njit  # noqa: F401
 # Placeholders so this file can be read and imported on its own; the
 # generated module defines the real ones above the template.
 mass_matrix = coriolis_matrix = bias = mass_bias = gravity = friction = None
-potential_energy = fk = task_output = jacobian = jdot_qdot = None
+potential_energy = fk = task_output = jacobian = jdot_qdot = inverse_dynamics_into = None
 N_JOINTS = 0
 FK_OUT = (0,)
 TASK_DIM = 0
@@ -359,10 +359,6 @@ def jit_Jdot_qd(q, qd, p):
 @njit(cache=True)
 def jit_inverse_dynamics(q, qd, qdd, p):
     """tau = M(q) qdd + N(q, qd) in one pass (no matrix product call)."""
-    M = np.empty((N_JOINTS, N_JOINTS))
     out = np.empty(N_JOINTS)
-    mass_bias(q, qd, p, M, out)
-    for i in range(N_JOINTS):
-        for j in range(N_JOINTS):
-            out[i] += M[i, j] * qdd[j]
+    inverse_dynamics_into(q, qd, qdd, p, out)
     return out

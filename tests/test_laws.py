@@ -58,6 +58,8 @@ def test_puma_has_jit_primitives():
     q, qd = RNG.uniform(-1, 1, 6), RNG.uniform(-1, 1, 6)
     assert np.allclose(puma.jit.M(q), puma.M(q)) and np.allclose(puma.jit.N(q, qd), puma.N(q, qd))
     assert puma.jit.fk(q).shape == (4, 4) and np.allclose(puma.jit.J(q), puma.jacobian(q))
+    a = RNG.uniform(-1, 1, 6)
+    assert np.allclose(puma.jit.inverse_dynamics(q, qd, a), puma.M(q) @ a + puma.N(q, qd))
 
 
 # --- each built-in law against its book equation ------------------------------------------
