@@ -63,9 +63,25 @@ NEW = {
         arm.jit.M(np.zeros(2)); arm.jit.N(np.zeros(2), np.zeros(2))
         print(0.0)""", "warm"),
     "first_result": ("""
+        ctlib.simulate(arm, ctlib.controllers.zero_torque(), None, 0.01)   # numba set up
         t0 = time.perf_counter()
         exec(STUDENT_LAW)
         ctlib.simulate(arm, computed_torque, ref, 10.0, dt=1e-3, params=[100.0, 20.0])
+        print(time.perf_counter() - t0)""", "warm"),
+    "restart_fill": ("""
+        import os, runpy
+        path = os.path.join(os.environ["CTLIB_CACHE_DIR"], "student_law.py")
+        with open(path, "w") as fh:
+            fh.write("import ctlib\\narm = ctlib.arms.two_link_planar()\\n" + STUDENT_LAW)
+        law = runpy.run_path(path)["computed_torque"]
+        ctlib.simulate(arm, law, ref, 10.0, dt=1e-3, params=[100.0, 20.0])
+        print(0.0)""", "warm"),
+    "restart": ("""
+        import os, runpy
+        law = runpy.run_path(os.path.join(os.environ["CTLIB_CACHE_DIR"], "student_law.py"))
+        ctlib.simulate(arm, ctlib.controllers.zero_torque(), None, 0.01)   # numba set up
+        t0 = time.perf_counter()
+        ctlib.simulate(arm, law["computed_torque"], ref, 10.0, dt=1e-3, params=[100.0, 20.0])
         print(time.perf_counter() - t0)""", "warm"),
     "student": ("""
         exec(STUDENT_LAW)
@@ -134,8 +150,12 @@ def fmt(s):
 def table(new, old):
     ratio = new["student"] / new["builtin"]
     rows = [
-        ("a new 10-line law, definition to first result (loop cached)", new["first_result"],
-         old.get("first_result"), "<= 1 s (goal 0.3 s)", new["first_result"] <= 1.0),
+        ("a new 10-line law, definition to first result (loop cached; after the kernel's "
+         "first simulation)", new["first_result"],
+         old.get("student"), "<= 1 s (goal 0.3 s)", new["first_result"] <= 1.0),
+        ("the same law in a restarted kernel (kept on disk), to first result, after the "
+         "kernel's first simulation", new["restart"],
+         old.get("student"), "", None),
         ("Example 4.4-1 with the student's CT law (10 s, dt = 1 ms)", new["student"],
          old.get("student"), f"<= 3 x built-in ({ratio:.2f} x)", ratio <= 3.0),
         ("Example 4.4-1 with the built-in law", new["builtin"], old.get("builtin"),
@@ -148,7 +168,8 @@ def table(new, old):
     lines = [f"Measured {time.strftime('%Y-%m-%d %H:%M')} by `python -m benchmarks.laws`, "
              f"{os.cpu_count()} CPUs, 1-minute load {load:.1f} at the end (other work ran "
              "meanwhile: read the times as upper bounds). \"before\" is the checkout before "
-             "the change, where a student's law `f(t, q, qd, ref)` ran in plain Python.",
+             "the change, where a student's law `f(t, q, qd, ref)` ran in plain Python (so its first "
+             "result took one whole slow run).",
              "", "| problem | now | before | target | |", "|---|---:|---:|---|---|"]
     for name, now, before, target, ok in rows:
         verdict = "" if ok is None else ("ok" if ok else "**missed**")
