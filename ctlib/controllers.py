@@ -8,7 +8,9 @@ reads like the book (the chapter's are in :mod:`ctlib.laws`),
 
     def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
         ...
-        return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q), theta)
+        for i in range(n):
+            a[i] = qdd_d[i] + p[n + i] * (qd_d[i] - qd[i]) + p[i] * (q_d[i] - q[i])
+        return inverse_dynamics(q, qd, a, p[3 * n:])
 
 together with its parameter vector ``p`` (gains, model parameters) and, for
 laws with memory, a state ``z``.  The factories below build ``p`` for the

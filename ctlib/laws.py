@@ -22,37 +22,49 @@ M = C = G = F = N = fk = J = Jdot_qd = inverse_dynamics = None
 
 
 # --------------------------------------------------------------------------
-# Table 4.4.1: joint-space laws.  p = [kp (n), kv (n), ki (n), theta]
+# Table 4.4.1: joint-space laws.  p = [kp (n), kv (n), ki (n), theta].
+# They loop over the joints: for vectors of two or three entries numba
+# runs a loop much faster than numpy-style vector expressions (each of
+# those allocates a temporary), and these laws run 40,000 times a second.
 # --------------------------------------------------------------------------
 def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
     """PD computed torque (4.4.14): tau = M(q)(qdd_d + Kv e' + Kp e) + N(q, qd)."""
     n = q.shape[0]
-    kp, kv, theta = p[:n], p[n:2 * n], p[3 * n:]
-    return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q), theta)
+    a = np.empty(n)                          # the outer loop's acceleration command
+    for i in range(n):                       # kp = p[:n], kv = p[n:2n]
+        a[i] = qdd_d[i] + p[n + i] * (qd_d[i] - qd[i]) + p[i] * (q_d[i] - q[i])
+    return inverse_dynamics(q, qd, a, p[3 * n:])
 
 
 def pid_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
     """PID computed torque (4.4.36): tau = M(qdd_d + Kv e' + Kp e + Ki eps) + N, eps' = e."""
     n = q.shape[0]
-    kp, kv, ki, theta = p[:n], p[n:2 * n], p[2 * n:3 * n], p[3 * n:]
-    deps[:] = q_d - q
-    return inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q) + ki * eps, theta)
+    a = np.empty(n)
+    for i in range(n):                       # kp, kv, ki = p[:n], p[n:2n], p[2n:3n]
+        deps[i] = q_d[i] - q[i]
+        a[i] = (qdd_d[i] + p[n + i] * (qd_d[i] - qd[i]) + p[i] * (q_d[i] - q[i])
+                + p[2 * n + i] * eps[i])
+    return inverse_dynamics(q, qd, a, p[3 * n:])
 
 
 def pd_plus_gravity(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
     """PD(+I) plus gravity (4.4.49): tau = Kv e' + Kp e + Ki eps + G(q), eps' = e."""
     n = q.shape[0]
-    kp, kv, ki, theta = p[:n], p[n:2 * n], p[2 * n:3 * n], p[3 * n:]
-    deps[:] = q_d - q
-    return kv * (qd_d - qd) + kp * (q_d - q) + ki * eps + G(q, theta)
+    tau = G(q, p[3 * n:])
+    for i in range(n):
+        deps[i] = q_d[i] - q[i]
+        tau[i] += p[n + i] * (qd_d[i] - qd[i]) + p[i] * (q_d[i] - q[i]) + p[2 * n + i] * eps[i]
+    return tau
 
 
 def independent_joint_pid(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps):
     """Independent joint PD/PID (Table 4.4.1): tau = Kv e' + Kp e + Ki eps, eps' = e."""
     n = q.shape[0]
-    kp, kv, ki = p[:n], p[n:2 * n], p[2 * n:3 * n]
-    deps[:] = q_d - q
-    return kv * (qd_d - qd) + kp * (q_d - q) + ki * eps
+    tau = np.empty(n)
+    for i in range(n):
+        deps[i] = q_d[i] - q[i]
+        tau[i] = p[n + i] * (qd_d[i] - qd[i]) + p[i] * (q_d[i] - q[i]) + p[2 * n + i] * eps[i]
+    return tau
 
 
 def no_torque(t, q, qd, q_d, qd_d, qdd_d, p):

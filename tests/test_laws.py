@@ -182,7 +182,7 @@ def test_built_in_law_source_is_the_real_thing(arm):
     ctl = C.computed_torque(arm, 100, 20)
     src = ctl.source()
     assert "def pd_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):" in src
-    assert "inverse_dynamics(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q), theta)" in src
+    assert "return inverse_dynamics(q, qd, a, p[3 * n:])" in src
     assert "def independent_joint_pid" in inspect.getsource(C.independent_joint(1, 1).law)
     # what runs is that text: the generated module holds the same function, compiled
     gen = ctl.prepared(2, 2).python.__closure__
