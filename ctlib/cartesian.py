@@ -211,15 +211,11 @@ _ORIENTATION = {"none": 0.0, "sin": 1.0, "angle": 2.0}
 # --------------------------------------------------------------------------
 # Controllers
 # --------------------------------------------------------------------------
-def _cond(J):
-    s = np.linalg.svd(J, compute_uv=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(s[..., -1] > 0, s[..., 0] / s[..., -1], np.inf)
-
-
 def condition_numbers(model, q):
     """cond(J(q)) = sigma_max / sigma_min at each row of q (inf where J is singular)."""
-    return _cond(model.jacobian(q))
+    s = np.linalg.svd(model.jacobian(q), compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(s[..., -1] > 0, s[..., 0] / s[..., -1], np.inf)
 
 
 def _finisher(model, cond_warn, warn, orientation):

@@ -453,9 +453,9 @@ def generated_path(prefix, source, folder=None):
     return Path(folder or cache_dir()) / f"{prefix}_{key}.py"
 
 
-def is_compiled(path):
-    """True when numba has machine code of the generated module at ``path`` on disk."""
-    return any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+def is_compiled(path, function="*"):
+    """True when numba has machine code of ``function`` of the generated module ``path`` on disk."""
+    return any((path.parent / "__pycache__").glob(f"{path.stem}.{function}-*.nbi"))
 
 
 def load_generated(prefix, source, folder=None):
@@ -498,11 +498,17 @@ def law_signature():
 
 
 def compiled_loop(module):
-    """``module.run`` compiled once for any law (a function-typed argument), cached on disk."""
+    """``module.run`` compiled once for any law (a function-typed argument), cached on disk.
+
+    Says so in one line when it has to compile (seconds, once per machine and arm).
+    """
     loop = module.__dict__.get("_compiled_run")
     if loop is None:
         from numba import njit, types
 
+        if not is_compiled(Path(module.__file__), "run"):
+            print(f"ctlib: compiling the simulation loop for the {module.ARM_NAME} (once per "
+                  "machine and arm; about 5-10 s) ...", flush=True)
         vec, mat = types.float64[::1], types.float64[:, ::1]
         sig = types.UniTuple(types.int64, 2)(
             types.FunctionType(law_signature()), vec, vec, types.int64, types.float64,

@@ -163,9 +163,7 @@ def _return_problem(name, rtype):
     from numba import types
 
     if isinstance(rtype, types.NoneType):
-        return (f"the law {name!r} returns None (at every call, from t = 0 s): it has no "
-                "`return` statement, or one without a value; it must return the torque "
-                "vector tau")
+        return _none_message(name)
     if isinstance(rtype, types.Array):
         if rtype.ndim != 1:
             return (f"the law {name!r} returns a {rtype.ndim}-D array (at t = 0 s); it must "
@@ -253,7 +251,7 @@ def _python(func, n_args):
 
     def as_torque(r):
         if r is None:
-            raise LawError(_return_problem_none(name))
+            raise LawError(_none_message(name))
         r = np.asarray(r, dtype=float)
         if r.ndim == 0:
             r = r.reshape(1)
@@ -271,8 +269,8 @@ def _python(func, n_args):
     return lambda t, q, qd, a, b, c, p, z, dz: as_torque(func(t, q, qd, Reference(a, b, c)))
 
 
-def _return_problem_none(name):
-    return (f"the law {name!r} returned None: it has no `return` statement, or one without a "
+def _none_message(name):
+    return (f"the law {name!r} returns None: it has no `return` statement, or one without a "
             "value; it must return the torque vector tau")
 
 
@@ -309,15 +307,14 @@ def prepare(func, n_joints, n_ref, n_params, n_state, jit=True):
     if k == 7 and n_state:
         raise TypeError(f"a state of size {n_state} was declared, but the law {name!r} takes "
                         "no state arguments (z, dz)")
-    python = _python(func, k)
     if not jit or k == 4:
-        return CompiledLaw(func, None, python, "compiling was switched off" if not jit
+        return CompiledLaw(func, None, _python(func, k), "compiling was switched off" if not jit
                            else "the form f(t, q, qd, ref) runs as Python")
     snap = _snapshot(func)
     hit = _CACHE.get(id(func))
     if hit is not None and hit[0] is func and _unchanged(hit[1], snap):
         return hit[2]
-    law = _compile(func, k, python)
+    law = _compile(func, k, _python(func, k))
     _CACHE[id(func)] = (func, snap, law)
     if len(_CACHE) > 256:                     # forget the oldest
         del _CACHE[next(iter(_CACHE))]

@@ -28,7 +28,6 @@ import numbers
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -610,18 +609,6 @@ def _as_controller(controller, params, n):
     return Controller(controller, () if params is None else params)
 
 
-def _announce_compilation(arm):
-    """Say so when the loop of ``arm`` is not in the disk cache yet (compiling takes seconds)."""
-    module = arm.structure
-    if "_compiled_run" in module.__dict__:
-        return
-    folder = Path(module.__file__).parent / "__pycache__"
-    stem = Path(module.__file__).stem
-    if not any(folder.glob(f"{stem}.run-*.nbi")):
-        print(f"ctlib: compiling the simulation loop for the {arm.name} (once per machine and "
-              "arm; about 5-10 s) ...", flush=True)
-
-
 # --------------------------------------------------------------------------
 # The simulator
 # --------------------------------------------------------------------------
@@ -727,7 +714,6 @@ def simulate(arm, controller, reference, t_final, dt=1e-3, Ts=None, x0=None, tau
                                        plant_steps, tau_lim, bounds, rtol, atol, X, Z, TAU, n_ref)
         else:
             if law.compiled is not None:
-                _announce_compilation(arm)
                 loop, fn = compiled_loop(arm.structure), law.compiled
             else:
                 loop, fn = arm.structure.run, law.python
