@@ -272,7 +272,7 @@ def dashboard_update(run, how="draw"):
         view = res if hasattr(res, "e") else SimpleNamespace(
             t=res.t, q=res.q, e=P.desired_grid(res.t)[0] - res.q, tau=res.tau)
         if not state:                                   # the first call makes the figure
-            fig, axes = state["fig"], state["axes"] = ctlib.plots.plot_response(view)
+            fig, axes = state["fig"], state["axes"] = ctlib.course.figures.plot_response(view)
             canvas = FigureCanvasAgg(fig)
             for line in (line for ax in axes for line in ax.get_lines()):
                 line.set_animated(how == "blit")
@@ -282,7 +282,7 @@ def dashboard_update(run, how="draw"):
             state["background"] = canvas.copy_from_bbox(fig.bbox)
             return res
         fig, axes = state["fig"], state["axes"]
-        ctlib.plots.update_lines(axes, view, rescale=how != "blit")
+        ctlib.course.figures.update_lines(axes, view, rescale=how != "blit")
         if how == "png":
             fig.savefig(io.BytesIO(), format="png", bbox_inches="tight")
         elif how == "blit":

@@ -77,12 +77,12 @@ def rows_warm():
 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    fig, axes = ctlib.plots.plot_response(ctlib.simulate(arm, ct, ref, 10.0))
+    fig, axes = ctlib.course.figures.plot_response(ctlib.simulate(arm, ct, ref, 10.0))
     FigureCanvasAgg(fig)    # a Figure made without pyplot has a canvas whose draw() does nothing
 
     def update():
         res = ctlib.simulate(arm, ct, ref, 10.0)
-        ctlib.plots.update_lines(axes, res)
+        ctlib.course.figures.update_lines(axes, res)
         fig.canvas.draw()
     rows.append(("dashboard update: simulate + redraw (Agg)", median_time(update), 0.050))
     return rows

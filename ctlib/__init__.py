@@ -20,9 +20,10 @@ __version__ = "0.1.0"
 #: True when the course runs as a test; use it only to shorten long runs.
 RUNNING_AS_TEST = os.environ.get("CTLIB_TEST", "") not in ("", "0")
 
-from . import arms, cartesian, controllers, dashboards, digital, exercises, jit, kinematics, laws, paths, plots  # noqa: E402,E501
+from . import arms, cartesian, controllers, digital, jit, kinematics, laws, paths  # noqa: E402
+from . import course, exercises  # noqa: E402
 from .simulate import SimulationBatchError, SimulationResult, simulate, simulate_many  # noqa: E402
 
-__all__ = ["arms", "cartesian", "controllers", "dashboards", "digital", "exercises", "jit",
-           "kinematics", "laws", "paths", "plots", "simulate", "simulate_many", "SimulationResult",
+__all__ = ["arms", "cartesian", "controllers", "course", "digital", "exercises", "jit",
+           "kinematics", "laws", "paths", "simulate", "simulate_many", "SimulationResult",
            "SimulationBatchError", "RUNNING_AS_TEST"]

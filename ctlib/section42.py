@@ -16,7 +16,7 @@ and the inverse kinematics in :mod:`ctlib.kinematics`.  This module holds:
   value.
 
 Each dashboard factory returns ``(update, fig)`` for
-:class:`ctlib.dashboards.Dashboard`; ``update(**params)`` only moves line
+:class:`ctlib.course.dashboards.Dashboard`; ``update(**params)`` only moves line
 data on the existing figure and returns a one-line text.
 """
 from __future__ import annotations
@@ -27,8 +27,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from . import kinematics, paths
-from .exercises import Checklist
-from .plots import draw_planar_arm, new_figure
+from .course.figures import draw_planar_arm, new_figure
+from .course.checks import Checklist, register
 
 __all__ = [
     "circle_workspace_message",
@@ -470,6 +470,7 @@ def _switching_time(q0, qf, v0, vf, a, t0, sigma):
     return t0 + (math.sqrt(sigma * a * (qf - q0) + (v0**2 + vf**2) / 2) - sigma * v0) / a
 
 
+@register("4.2-1")
 def check_4_2_1(t_s, show=True):
     """Problem 4.2-1: the switching time of a minimum-time move with nonzero end velocities.
 
@@ -543,6 +544,7 @@ def _cubic_in_t(k, d_sign=+1):
     return sp.expand(a + b * tau + c * tau**2 + d * tau**3)
 
 
+@register("4.2-2")
 def check_4_2_2(pieces, show=True):
     """Problem 4.2-2 (a): the two cubics of the path 0 -> 5 -> 10 (our reading of the last point).
 
@@ -607,6 +609,7 @@ def _acceleration_sides(v1):
     return 2 * c1 + 6 * d1 * T1, 2 * c2
 
 
+@register("4.2-2b")
 def check_4_2_2b(v1, show=True):
     """Problem 4.2-2 (b): the via velocity q'(1) for which q'' does not jump at t = 1 s.
 
@@ -646,6 +649,7 @@ def check_4_2_2b(v1, show=True):
 _BLEND_TIMES = (0.05, 0.1, 0.2, 0.3, 0.45, 0.5)
 
 
+@register("4.2-3")
 def check_4_2_3(velocities, show=True):
     """Problem 4.2-3: cruise velocities of the LFPB through the via points of Problem 4.2-2.
 
@@ -704,6 +708,7 @@ def check_4_2_3(velocities, show=True):
 _QUINTIC_SYMBOLS = ("tau", "T", "q_0", "q_1", "v_0", "v_1", "a_0", "a_1")
 
 
+@register("4.2-4")
 def check_4_2_4(q_quintic, show=True):
     """Problem 4.2-4: the quintic matching q, q', q'' at both ends of an interval.
 
@@ -750,6 +755,7 @@ def check_4_2_4(q_quintic, show=True):
     return c.done(show)
 
 
+@register("4.2-4b")
 def check_4_2_4b(v_peak, show=True):
     """Problem 4.2-4 (b): the peak velocity of the rest-to-rest quintic.
 

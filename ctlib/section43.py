@@ -23,8 +23,8 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
-from .exercises import Checklist
-from .plots import new_figure
+from .course.figures import new_figure
+from .course.checks import Checklist, register
 
 __all__ = [
     "step_choices",
@@ -172,7 +172,7 @@ def digital_loop_controls(T=0.1, T_R=0.005, kp=100.0, kv=20.0):
     """Sliders for :func:`digital_loop`: T_R offers only the divisors of T.
 
     Returns a dict of widgets (``T``, ``T_R``, ``kp``, ``kv``) to pass to
-    :class:`ctlib.dashboards.Dashboard`.  When T moves, the T_R slider's
+    :class:`ctlib.course.dashboards.Dashboard`.  When T moves, the T_R slider's
     choices become :func:`step_choices` of the new T and its value the
     choice nearest to the previous one.
     """
@@ -350,6 +350,7 @@ def _frequency(t, y):
     return float(2 * math.pi / np.diff(pt).mean()) if pt.size >= 2 else math.nan
 
 
+@register("4.3-1")
 def check_4_3_1(t, x, params=None, show=True):
     """Problem 4.3-1: the simulated step response of the flexible coupling.
 
@@ -417,6 +418,7 @@ def check_4_3_1(t, x, params=None, show=True):
     return c.done(show)
 
 
+@register("4.3-2")
 def check_4_3_2(runs, cycle=None, show=True):
     """Problem 4.3-2: simulated Van der Pol runs and the limit cycle measured on them.
 

@@ -33,10 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import arms, controllers, paths, plots
+from . import arms, controllers, paths
+from .course import figures
 from .controllers import Controller
-from .exercises import Checklist
 from .simulate import simulate
+from .course.checks import Checklist, register
 
 __all__ = [
     # set-up
@@ -567,12 +568,12 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
     compilation).  Left: the joint errors; right: the roots of
     ``s^3 + k_v s^2 + k_p s + k_i`` with the imaginary axis.  Past
     ``k_i = k_p k_v`` the title says "unstable" and the errors grow.
-    Returns a :class:`ctlib.dashboards.Dashboard`.
+    Returns a :class:`ctlib.course.dashboards.Dashboard`.
     """
-    from .dashboards import Dashboard
+    from .course.dashboards import Dashboard
 
     arm, ref = example_arm(), example_reference()
-    fig, axes = plots.new_figure(1, 2, width=10.0, height_per_row=3.4, sharex=False)
+    fig, axes = figures.new_figure(1, 2, width=10.0, height_per_row=3.4, sharex=False)
     ax_e, ax_r = axes
     lines = [ax_e.plot([], [], color=JOINT_COLORS[i], lw=1.1, label=f"$e_{i + 1}$")[0]
              for i in range(2)]
@@ -672,10 +673,10 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
     A dropdown over the labels of ``laws`` and sliders for omega_n (critical
     damping), k_i, payload, friction, disturbance and torque limit.
     """
-    from .dashboards import Dashboard
+    from .course.dashboards import Dashboard
 
     labels = list(laws)
-    fig, axes = plots.new_figure(2, 1, width=9.0, height_per_row=2.8)
+    fig, axes = figures.new_figure(2, 1, width=9.0, height_per_row=2.8)
     ax_e, ax_t = axes
     e_lines = [ax_e.semilogy([], [], color=JOINT_COLORS[i], lw=1.1, label=f"joint {i + 1}")[0]
                for i in range(2)]
@@ -786,6 +787,7 @@ def _H2(kp, kv, w):
     return 1.0 / ((kp - w * w) ** 2 + (kv * w) ** 2)
 
 
+@register("4.4-1")
 def check_4_4_1(H2_critical=None, w_peak=None, sup_H=None, sup_sH=None):
     """Problem 4.4-1: the steps to (4.4.30) and (4.4.32), as sympy expressions.
 
@@ -846,6 +848,7 @@ def _underdamped_run(zeta):
     return _RUNS[key]
 
 
+@register("4.4-2")
 def check_4_4_2(answer=None):
     """Problem 4.4-2: an underdamped run of Example 4.4-1.
 
@@ -875,6 +878,7 @@ def check_4_4_2(answer=None):
     return c.done()
 
 
+@register("4.4-3")
 def check_4_4_3(delta1=None, routh_s1=None, ki_max=None):
     """Problem 4.4-3: the PID loop of Figure 4.4.12, step by step.
 
@@ -981,6 +985,7 @@ def _verdict(c, verdict, truth, flag, right, look):
     c.check(verdict is truth, right, f"{flag!r}: look again at {look}")
 
 
+@register("4.4-4")
 def check_4_4_4(answer=None):
     """Problem 4.4-4: PD CT when m2 becomes 2 kg at t = 5 s (the controller keeps m2 = 1 kg).
 
@@ -1005,6 +1010,7 @@ def check_4_4_4(answer=None):
     return c.done()
 
 
+@register("4.4-5")
 def check_4_4_5(answer=None):
     """Problem 4.4-5: PD vs PID CT (omega_n = 10, k_i = 500) with the payload of Problem 4.4-4.
 
@@ -1030,6 +1036,7 @@ def check_4_4_5(answer=None):
     return c.done()
 
 
+@register("4.4-6")
 def check_4_4_6(answer=None):
     """Problem 4.4-6: PD CT on the arm with friction v = k = 0.1 that the controller ignores.
 
@@ -1053,6 +1060,7 @@ def check_4_4_6(answer=None):
     return c.done()
 
 
+@register("4.4-7")
 def check_4_4_7(answer=None):
     """Problem 4.4-7: PID (k_i = 500) vs PD CT, omega_n = 10, with the friction of Problem 4.4-6.
 
@@ -1080,6 +1088,7 @@ def check_4_4_7(answer=None):
     return c.done()
 
 
+@register("4.4-8")
 def check_4_4_8(law=None, r=0.1):
     """Problem 4.4-8: exact CT in armature voltages for the arm with motors (k_p = 100, k_v = 20).
 
@@ -1146,6 +1155,7 @@ def _gear_check(title, answer, kind, flag, expect_increasing, ki=0.0):
     return c.done()
 
 
+@register("4.4-9")
 def check_4_4_9(answer=None):
     """Problem 4.4-9: CT designed on the arm alone, run on arm plus motors.
 
@@ -1154,6 +1164,7 @@ def check_4_4_9(answer=None):
     return _gear_check("Problem 4.4-9", answer, "arm only", "worse_as_r_decreases", True)
 
 
+@register("4.4-10")
 def check_4_4_10(answer=None):
     """Problem 4.4-10: CT designed on the motors alone, run on arm plus motors.
 
@@ -1162,6 +1173,7 @@ def check_4_4_10(answer=None):
     return _gear_check("Problem 4.4-10", answer, "motor only", "better_as_r_decreases", False)
 
 
+@register("4.4-11")
 def check_4_4_11(answer=None):
     """Problem 4.4-11: classical PID designed on the motor model, run on arm plus motors.
 
@@ -1181,6 +1193,7 @@ def _flexible_mean(k):
     return _RUNS[key]
 
 
+@register("4.4-12")
 def check_4_4_12(answer=None):
     """Problem 4.4-12: rigid CT (omega_n = 10) through flexible shafts, motor encoders.
 
@@ -1260,6 +1273,7 @@ def _evaluate(expr, values):
     return arr.reshape(arr.shape[0]) if arr.ndim == 2 and arr.shape[1] == 1 else arr
 
 
+@register("4.4-13")
 def check_4_4_13(case=None, Delta=None, d=None):
     """Problem 4.4-13: the error system (4.4.44) of the polar arm, case "a", "b", "c" or "d".
 

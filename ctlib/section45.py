@@ -23,7 +23,7 @@ what is not lesson content:
 * anti-windup: figures for the DC motor and the robot,
   :func:`realised_outer_loop`;
 * the dashboards, each ``factory(run, ...) -> (update, fig)`` for
-  :class:`ctlib.dashboards.Dashboard`, where ``run`` is the notebook's own
+  :class:`ctlib.course.dashboards.Dashboard`, where ``run`` is the notebook's own
   simulation of its law, plus a ``*_CONTROLS`` dict of slider specs;
 * the check functions of Problems 4.5-1 to 4.5-4 (``check_4_5_1`` ...);
   a wrong answer gets a hint, never the expected value.
@@ -40,9 +40,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import arms, controllers, digital, paths
-from .exercises import Checklist
-from .plots import new_figure
+from .course.figures import new_figure
 from .simulate import SimulationResult, simulate
+from .course.checks import Checklist, register
 
 __all__ = [
     # set-up and Example 4.5-1a
@@ -185,7 +185,7 @@ def plot_sample_period_study(results, axes=None, torque_joint=1):
     """Errors (cf. Figure 4.5.5) and one joint's torque (cf. Figure 4.5.6) for each Ts.
 
     ``axes``: array of shape (len(results), 2) -- left column errors, right
-    column torque; made with :func:`ctlib.plots.new_figure` if None.
+    column torque; made with :func:`ctlib.course.figures.new_figure` if None.
     """
     if axes is None:
         fig, axes = new_figure(len(results), 2, width=11.0, height_per_row=2.0)
@@ -1100,6 +1100,7 @@ def _problem_451_runs():
     }
 
 
+@register("4.5-1")
 def check_4_5_1(result=None, xy=None, peak_torque_no_init=None, variant_max_error=None, show=True):
     """Problem 4.5-1: Example 4.5-1b with a 1 s period; the Cartesian path; parts (b) and (c).
 
@@ -1194,6 +1195,7 @@ def _pd_gravity_prediction(omega_n):
     return digital.largest_stable_period(kp * lam, kv * lam)
 
 
+@register("4.5-2")
 def check_4_5_2(law=None, largest_period=None, predicted=None, show=True):
     """Problem 4.5-2: digital PD-plus-gravity; the largest workable sample period per gain.
 
@@ -1281,6 +1283,7 @@ def _random_states(rng, k=4):
                rng.uniform(-5, 5, 2), rng.uniform(-5, 5, 2), rng.uniform(-3, 3, 2))
 
 
+@register("4.5-3")
 def check_4_5_3(error_terms=None, show=True):
     """Problem 4.5-3: the error system of digital computed torque (4.5.3).
 
@@ -1352,6 +1355,7 @@ def _first_sample_facts(model):
     return bool(np.all((v >= low) & (v <= high))), bool(np.all(np.abs(tau) <= p["tau_max"]))
 
 
+@register("4.5-4")
 def check_4_5_4(outer_loop_limits=None, inside_box=None, torque_within_limits=None, show=True):
     """Problem 4.5-4: the limits on the outer loop that the torque limits imply.
 

@@ -28,8 +28,8 @@ from matplotlib.figure import Figure
 
 from . import controllers, paths
 from .arms import two_link_planar
-from .exercises import Checklist
 from .simulate import simulate
+from .course.checks import Checklist, register
 
 __all__ = ["double_integrator", "sqrt_psd", "rank_tests", "lqr_gains", "loop_transfer", "margins",
            "phase_margin_formula", "return_difference_min",
@@ -430,6 +430,7 @@ def _not_done(title, what):
     return False
 
 
+@register("4.6-1")
 def check_4_6_1(riccati_solution, show=True):
     """Problem 4.6-1: the Riccati solution of one double integrator.
 
@@ -467,6 +468,7 @@ def check_4_6_1(riccati_solution, show=True):
     return c.done(show)
 
 
+@register("4.6-2a")
 def check_4_6_2a(weights, show=True):
     """Problem 4.6-2(a): weights (Qp, Qv, R) whose LQ gains are kp = 625, kv = 50.
 
@@ -494,6 +496,7 @@ def check_4_6_2a(weights, show=True):
 ROBUST_TARGET = (0.05, 65.0)     # Problem 4.6-2(b): max |e| (rad) for t >= 2 s, peak |tau| (N m)
 
 
+@register("4.6-2b")
 def check_4_6_2b(weights, law=None, show=True):
     """Problem 4.6-2(b): LQ weights for PD-gravity on the mismatched arm.
 

@@ -28,9 +28,9 @@ from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 from . import cartesian, kinematics, paths
 from .arms import three_link_planar, two_link_planar
 from .controllers import Controller
-from .exercises import Checklist
-from .plots import draw_planar_arm
+from .course.figures import draw_planar_arm
 from .simulate import simulate
+from .course.checks import Checklist, register
 
 __all__ = ["ARM_LENGTHS", "CIRCLE_CENTER", "CIRCLE_RADIUS", "arm", "arm3", "circle",
            "start_state", "center_configuration", "run", "run_joint", "second_order_response",
@@ -605,6 +605,7 @@ def _not_done(title, answer, what, show):
     return False
 
 
+@register("4.7-1")
 def check_4_7_1(cartesian_dynamics, show=True):
     """Problem 4.7-1: Cartesian dynamics and the computed torque designed on them.
 
@@ -651,6 +652,7 @@ def check_4_7_1(cartesian_dynamics, show=True):
     return c.done(show)
 
 
+@register("4.7-2")
 def check_4_7_2(error_acceleration, show=True):
     """Problem 4.7-2: error system of approximate Cartesian CT (4.7.11).
 
@@ -698,6 +700,7 @@ def check_4_7_2(error_acceleration, show=True):
     return c.done(show)
 
 
+@register("4.7-3")
 def check_4_7_3(answer, show=True):
     """Problem 4.7-3: Example 4.4-3 with the trajectory given in workspace coordinates.
 

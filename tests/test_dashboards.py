@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 import ctlib
-from ctlib import dashboards, plots
+from ctlib.course import dashboards, figures
 
 
 def test_dashboard_calls_update_once_and_catches_errors():
-    fig, axes = plots.new_figure(1, 1)
+    fig, axes = figures.new_figure(1, 1)
     (line,) = axes[0].plot([0, 1], [0, 0])
     calls = []
 
@@ -40,19 +40,19 @@ def test_plot_response_and_update_lines():
     arm = ctlib.arms.two_link_planar()
     ref = ctlib.paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])
     res = ctlib.simulate(arm, ctlib.controllers.computed_torque(arm, 100, 20), ref, 1.0)
-    fig, axes = plots.plot_response(res, what=("q", "e", "tau"))
+    fig, axes = figures.plot_response(res, what=("q", "e", "tau"))
     assert [ax.get_ylabel() for ax in axes] == ["joint angle (rad)", "tracking error (rad)",
                                                  "torque (N m)"]
     assert axes[-1].get_xlabel() == "time t (s)"
     res2 = ctlib.simulate(arm, ctlib.controllers.computed_torque(arm, 400, 40), ref, 1.0)
-    plots.update_lines(axes, res2, what=("q", "e", "tau"))
+    figures.update_lines(axes, res2, what=("q", "e", "tau"))
     assert np.allclose(axes[1].get_lines()[1].get_ydata(), res2.e[:, 1])
-    pts = plots.planar_arm_points([0.0, math.pi / 2], [1.0, 1.0])
+    pts = figures.planar_arm_points([0.0, math.pi / 2], [1.0, 1.0])
     assert np.allclose(pts, [[0, 0], [1, 0], [1, 1]])
 
 
 def test_checklist(capsys):
-    c = ctlib.exercises.Checklist("Problem X")
+    c = ctlib.course.checks.Checklist("Problem X")
     c.check(True, "right")
     c.check(False, "shown when right", "q(1) should be 5, got 4")
     assert c.done() is False

@@ -7,7 +7,7 @@ import pytest
 
 import ctlib
 
-MODULES = sorted(m.name for m in pkgutil.iter_modules(ctlib.__path__, "ctlib."))
+MODULES = sorted(m.name for m in pkgutil.walk_packages(ctlib.__path__, "ctlib."))
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -10,7 +10,7 @@ import pytest
 
 import ctlib
 from ctlib import section43 as s43
-from ctlib.dashboards import Dashboard
+from ctlib.course.dashboards import Dashboard
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +116,7 @@ def test_digital_loop_controls_offer_only_divisors(arm):
     controls = s43.digital_loop_controls()
     assert [v for _, v in controls["T_R"].options] == s43.step_choices(0.1)
     seen = []
-    dash = Dashboard(lambda **p: seen.append(p) or "", ctlib.plots.new_figure()[0], **controls)
+    dash = Dashboard(lambda **p: seen.append(p) or "", ctlib.course.figures.new_figure()[0], **controls)
     assert seen[-1] == dict(T=0.1, T_R=0.005, kp=100.0, kv=20.0)
     dash.refresh(T=0.035)
     assert [v for _, v in controls["T_R"].options] == s43.step_choices(0.035)

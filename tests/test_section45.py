@@ -21,7 +21,7 @@ import pytest
 import ctlib
 from ctlib import controllers, digital
 from ctlib import section45 as s45
-from ctlib.dashboards import Dashboard
+from ctlib.course.dashboards import Dashboard
 from ctlib.simulate import SimulationResult
 
 
@@ -213,7 +213,7 @@ def test_boundary_agreement_counts_disagreements():
 def test_plot_stability_map_marks_diverged_cells():
     smap = s45.StabilityMap(np.array([0.02, 0.2]), np.array([2.0, 40.0]),
                             np.array([[1e-3, 1e-5], [1e-2, np.inf]]), 0.0, 10.0)
-    fig, (ax,) = ctlib.plots.new_figure(1, 1)
+    fig, (ax,) = ctlib.course.figures.new_figure(1, 1)
     mesh = s45.plot_stability_map(smap, ax, fig)
     assert mesh.get_array().mask.sum() == 1
     boundary = ax.get_lines()[0]
@@ -267,7 +267,7 @@ def test_velocity_filter_gain_and_lag_match_the_frequency_response():
 
 
 def test_plot_ramp_estimates_settle_at_the_dc_gains():
-    fig, (ax,) = ctlib.plots.new_figure(1, 1)
+    fig, (ax,) = ctlib.course.figures.new_figure(1, 1)
     s45.plot_ramp_estimates(ax, nu=0.5, slope=0.5, n=60)
     printed, unit = ax.get_lines()[1].get_ydata(), ax.get_lines()[2].get_ydata()
     assert printed[-1] == pytest.approx(1.0, rel=1e-6) and unit[-1] == pytest.approx(0.5, rel=1e-6)
@@ -298,7 +298,7 @@ def test_two_filters_beat_the_variant():
 
 def test_plot_position_only_overlays_part_a(study):
     part_b = {0.005: s45.run_digital_ct(0.005, velocity_filter=controllers.VelocityFilter(0.1))}
-    fig, axes = ctlib.plots.new_figure(1, 1)
+    fig, axes = ctlib.course.figures.new_figure(1, 1)
     s45.plot_position_only(part_b, study, axes)
     lines = axes[0].get_lines()
     assert len(lines) == 3
@@ -356,7 +356,7 @@ def test_example_452_cases(nb):
     assert cases["limit, α = 0.9"].overshoot() == 0.0
     assert cases["limit, α = 0"].settling_time() > cases["limit, α = 0.9"].settling_time()
     assert all(np.abs(r.u).max() <= 1.5 + 1e-12 for label, r in cases.items() if "limit," in label)
-    fig, axes = ctlib.plots.new_figure(2, 1)
+    fig, axes = ctlib.course.figures.new_figure(2, 1)
     s45.plot_example_452(cases, axes)
     assert len(axes[0].get_lines()) == 5          # four cases and the command
 
@@ -439,7 +439,7 @@ def test_settling_time_on_a_built_signal():
 
 
 def test_plot_outer_loop_set_realised_point_is_feasible(arm):
-    fig, (ax,) = ctlib.plots.new_figure(1, 1)
+    fig, (ax,) = ctlib.course.figures.new_figure(1, 1)
     q = qd = np.zeros(2)
     qdd = np.array([0.0, -np.pi ** 2 * 0.1])
     v_real = s45.plot_outer_loop_set(ax, arm, q, qd, qdd, 35.0, np.array([31.0, 250.0]), right_box)

@@ -1,4 +1,4 @@
-# ctlib/plots.py - the standard figures of the course
+# ctlib/course/figures.py - the figure factory and the house style of the course
 """Figures shared by the notebooks: responses, torques and the planar arm.
 
 Figures are made with :func:`new_figure`, a pyplot-free
@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "plot_response", "update_lines", "draw_planar_arm", "planar_arm_points"]
+__all__ = ["new_figure", "style", "fit_limits", "plot_response", "update_lines", "draw_planar_arm",
+           "planar_arm_points"]
 
 
 def new_figure(rows=1, cols=1, width=8.0, height_per_row=2.6, sharex=True):
@@ -79,3 +80,55 @@ def draw_planar_arm(ax, q, lengths, line=None, **style):
     else:
         line.set_data(pts[:, 0], pts[:, 1])
     return line
+
+
+# ------------------------------------------------------------------ house style
+def style(ax, xlabel=None, ylabel=None, title=None, legend="upper right", ncol=1):
+    """The house style of an axes: labels with units, a light grid, a small legend.
+
+    ``legend`` is a matplotlib location, ``"outside"`` (to the right of the
+    axes, never over the data) or None for no legend.
+    """
+    if xlabel:
+        ax.set_xlabel(xlabel)
+    if ylabel:
+        ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=10)
+    ax.grid(True, alpha=0.3)
+    if legend and ax.get_legend_handles_labels()[0]:
+        if legend == "outside":
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, ncol=ncol)
+        else:
+            ax.legend(loc=legend, fontsize=8, ncol=ncol)
+    return ax
+
+
+def fit_limits(ax, x, ys, cap=None, pad=0.08, log=False):
+    """Axis limits from the data (non-finite values ignored), the y range capped at +-cap.
+
+    With ``log`` the y axis is logarithmic and its lower limit is the
+    smallest positive value (for a log |e| panel).
+    """
+    x = np.asarray(x, dtype=float)
+    vals = np.concatenate([np.ravel(np.asarray(y, dtype=float)) for y in ys]) if len(ys) else np.zeros(0)
+    vals = vals[np.isfinite(vals)]
+    if x.size and np.isfinite(x).all() and x[-1] > x[0]:
+        ax.set_xlim(x[0], x[-1])
+    if log:
+        vals = vals[vals > 0]
+        if vals.size:
+            lo, hi = float(vals.min()), float(vals.max())
+            if cap is not None:
+                hi = min(hi, cap)
+            ax.set_ylim(lo / 2, max(hi * 2, lo * 10))
+        return ax
+    if not vals.size:
+        ax.set_ylim(-1, 1)
+        return ax
+    lo, hi = float(vals.min()), float(vals.max())
+    if cap is not None:
+        lo, hi = max(lo, -cap), min(hi, cap)
+    span = hi - lo if hi > lo else max(abs(hi), 1e-9)
+    ax.set_ylim(lo - pad * span, hi + pad * span)
+    return ax

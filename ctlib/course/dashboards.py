@@ -4,12 +4,12 @@
 A dashboard of the course is a plain function that simulates and redraws an
 existing matplotlib figure, returning a short text (metrics) to print::
 
-    fig = ctlib.plots.new_figure(2, 1)
+    fig = ctlib.course.figures.new_figure(2, 1)
     def update(omega_n=10.0):
         ...                      # simulate, set line data on fig's axes
         return f"max |e| = {err:.3g} rad"
 
-    dash = ctlib.dashboards.Dashboard(update, fig, omega_n=(10.0, 2.0, 50.0, 1.0))
+    dash = ctlib.course.dashboards.Dashboard(update, fig, omega_n=(10.0, 2.0, 50.0, 1.0))
     dash                         # shows sliders, the figure and the text
 
 :class:`Dashboard` calls ``update`` once with the default values when it is
@@ -19,7 +19,7 @@ shown under the figure (and written on it) instead.  ``dash.times`` holds
 the duration of every call in seconds.
 
 Figures are :class:`matplotlib.figure.Figure` objects made without pyplot
-(:func:`ctlib.plots.new_figure`), so the notebook shows each only through
+(:func:`ctlib.course.figures.new_figure`), so the notebook shows each only through
 its dashboard, redrawn in place.  Drawing the PNG costs more than the
 simulation (about 0.1-0.3 s against 10 ms), so the dashboard renders it
 itself: without the inline backend's tight bounding box (a second drawing
