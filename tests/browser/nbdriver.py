@@ -13,7 +13,7 @@ Rules (each one is a problem reported, i.e. a failing test):
 * a cell that did not run (Run All stopped early, or a kernel that died);
 * a widget output that does not render within the bound;
 * a dashboard whose figure does not change within the bound after a slider move, whose
-  status text shows a caught exception (``⚠ ...``, see ``ctlib.dashboards.Dashboard``), or
+  status text shows a caught exception (``⚠ ...``, see ``ctlib.course.dashboards.Dashboard``), or
   whose status text never changes (the new value did not reach the kernel).
 """
 from __future__ import annotations

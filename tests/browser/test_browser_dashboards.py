@@ -77,10 +77,10 @@ def voila_notebook():
     return (preferred or names or [None])[0]
 
 
-def test_a_notebook_as_a_voila_app(voila, page, report_dir):
-    relpath = voila_notebook()
-    if relpath is None:
-        pytest.skip("no notebook in notebooks/")
+VOILA_RACE = "model not found"
+
+
+def voila_once(page, voila, relpath, report_dir):
     result = nbdriver.NotebookResult(relpath, "voila")
     t0 = time.perf_counter()
     result.problems += nbdriver.open_in_voila(page, voila.base_url, voila.token, relpath, RUN_TIMEOUT_S)
@@ -92,6 +92,36 @@ def test_a_notebook_as_a_voila_app(voila, page, report_dir):
         result.timings.update(driven.timings)
     else:
         result.problems += nbdriver.error_outputs(page)
+    return result
+
+
+def test_a_notebook_as_a_voila_app(voila, page, report_dir):
+    """Voila renders the lecture's notebook and its dashboards follow the sliders.
+
+    Voila 0.5's page restores the kernel's widgets once, after all cells ran.  On a
+    loaded 2-core machine that restore has (rarely) missed one of the dashboards' models
+    ("Error displaying widget: model not found": the page, not the kernel, lost it; a
+    reload shows it).  Then the page is loaded once more, and the first attempt, with
+    the browser console's errors, is written to the report: a retry is never silent.
+    """
+    relpath = voila_notebook()
+    if relpath is None:
+        pytest.skip("no notebook in notebooks/")
+    console = []
+    page.on("console", lambda m: console.append(f"{m.type}: {m.text}"[:300])
+            if m.type in ("error", "warning") else None)
+    result = voila_once(page, voila, relpath, report_dir)
+    if any(VOILA_RACE in p for p in result.all_problems()):
+        first = result
+        first.notebook = f"{relpath} (first load, retried)"
+        RESULTS.append(first)
+        (Path(report_dir) / "voila-retry.txt").write_text(
+            "first load:\n" + "\n".join(first.all_problems()) + "\n\nbrowser console:\n"
+            + "\n".join(console[-40:]) + "\n")
+        print("Voila: first load lost a widget model; reloading once. Console:\n" + "\n".join(console[-20:]))
+        result = voila_once(page, voila, relpath, report_dir)
+        result.timings["retries"] = 1
+    (Path(report_dir) / "voila-console.txt").write_text("\n".join(console) + "\n")
     RESULTS.append(result)
     write_report()
     assert not result.all_problems(), explain(result)
@@ -115,7 +145,7 @@ import ipywidgets as w
 import traitlets
 from IPython.display import display
 from matplotlib.figure import Figure
-from ctlib.dashboards import Dashboard
+from ctlib.course.dashboards import Dashboard
 
 def figure():
     fig = Figure(figsize=(4, 2.5))
