@@ -65,19 +65,28 @@ def sinusoid_441(amplitude=0.1, period=2.0):
     return paths.sinusoid([amplitude, amplitude], period, [0.0, math.pi / 2])
 
 
+# Each section keeps its set-ups in its own block below (builders, then a dict
+# number -> builder); EXAMPLES joins them.
+
+# ===================================================================== 4.2 and 4.3
+EXAMPLES_42_43 = {}
+
+# ===================================================================== 4.4
 def _example_441():
     return Setup(arm=planar_arm(), reference=sinusoid_441(), x0=np.zeros(4), gains=(100.0, 20.0),
                  t_final=10.0, dt=1e-3)
 
 
-# Each section adds its examples here: number -> function building the Setup.
-EXAMPLES = {
-    # --- 4.4
-    "4.4-1": _example_441,
-    # --- 4.5
-    # --- 4.6
-    # --- 4.7
-}
+EXAMPLES_44 = {"4.4-1": _example_441}
+
+# ===================================================================== 4.5
+EXAMPLES_45 = {}
+
+# ===================================================================== 4.6 and 4.7
+EXAMPLES_46_47 = {}
+
+# ===================================================================== all
+EXAMPLES = {**EXAMPLES_42_43, **EXAMPLES_44, **EXAMPLES_45, **EXAMPLES_46_47}
 
 
 @functools.lru_cache(maxsize=None)
