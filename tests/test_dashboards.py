@@ -47,6 +47,9 @@ def test_plot_response_and_update_lines():
     res2 = ctlib.simulate(arm, ctlib.controllers.computed_torque(arm, 400, 40), ref, 1.0)
     figures.update_lines(axes, res2, what=("q", "e", "tau"))
     assert np.allclose(axes[1].get_lines()[1].get_ydata(), res2.e[:, 1])
+    fig, axes = figures.plot_response(res, what=("loge", "tau"), caps={"tau": 50.0})
+    assert axes[0].get_yscale() == "log" and np.allclose(axes[0].get_lines()[0].get_ydata(), abs(res.e[:, 0]))
+    assert axes[1].get_ylim()[1] <= 50.0 * 1.1     # the cap holds the torque axis
     pts = figures.planar_arm_points([0.0, math.pi / 2], [1.0, 1.0])
     assert np.allclose(pts, [[0, 0], [1, 0], [1, 1]])
 

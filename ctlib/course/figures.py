@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "style", "fit_limits", "plot_response", "update_lines", "draw_planar_arm",
+__all__ = ["new_figure", "style", "fit_limits", "ROWS", "plot_response", "update_lines", "draw_planar_arm",
            "planar_arm_points"]
 
 
@@ -22,15 +22,25 @@ def new_figure(rows=1, cols=1, width=8.0, height_per_row=2.6, sharex=True):
     return fig, axes
 
 
-def plot_response(res, fig=None, what=("e", "tau"), title=None, joint_names=None):
-    """Plot a :class:`ctlib.SimulationResult`: tracking errors and torques.
+ROWS = {"q": ("joint angle", "rad", "\\theta"), "e": ("tracking error", "rad", "e"),
+        "loge": ("|tracking error|", "rad, log scale", "|e|"),
+        "ed": ("velocity error", "rad/s", "\\dot e"), "tau": ("torque", "N m", "\\tau")}
 
-    ``what`` lists rows among ``"q"`` (rad), ``"e"`` (rad), ``"ed"`` (rad/s)
-    and ``"tau"`` (N m).  Returns ``(fig, axes)``; call :func:`update_lines`
-    to redraw with a new result.
+
+def _row_data(res, key):
+    return np.abs(res.e) if key == "loge" else getattr(res, key)
+
+
+def plot_response(res, fig=None, what=("e", "tau"), title=None, joint_names=None, caps=None):
+    """The response figure of the course: one row per quantity, one line per joint.
+
+    ``what`` lists rows among ``"q"`` (rad), ``"e"`` (rad), ``"loge"``
+    (|e| on a log axis, where differences of orders of magnitude show),
+    ``"ed"`` (rad/s) and ``"tau"`` (N m).  ``caps`` maps a row to the
+    largest |value| its axis shows (so a t = 0 spike does not fix the
+    torque axis).  Returns ``(fig, axes)``; :func:`update_lines` puts a new
+    result into the same lines.
     """
-    labels = {"q": ("joint angle", "rad", "\\theta"), "e": ("tracking error", "rad", "e"),
-              "ed": ("velocity error", "rad/s", "\\dot e"), "tau": ("torque", "N m", "\\tau")}
     if fig is None:
         fig, axes = new_figure(len(what), 1)
     else:
@@ -38,28 +48,29 @@ def plot_response(res, fig=None, what=("e", "tau"), title=None, joint_names=None
     n = res.q.shape[1]
     names = joint_names or [str(i + 1) for i in range(n)]
     for ax, key in zip(axes, what):
-        name, unit, sym = labels[key]
-        data = getattr(res, key)
+        name, unit, sym = ROWS[key]
+        data = _row_data(res, key)
         for i in range(n):
             ax.plot(res.t, data[:, i], label=f"${sym}_{{{names[i]}}}$", lw=1.2)
-        ax.set_ylabel(f"{name} ({unit})")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        if key == "loge":
+            ax.set_yscale("log")
+        style(ax, ylabel=f"{name} ({unit})")
     axes[-1].set_xlabel("time t (s)")
     if title:
-        axes[0].set_title(title)
+        axes[0].set_title(title, fontsize=10)
+    update_lines(axes, res, what, caps=caps)
     return fig, axes
 
 
-def update_lines(axes, res, what=("e", "tau"), rescale=True):
-    """Put a new result into the lines drawn by :func:`plot_response`."""
+def update_lines(axes, res, what=("e", "tau"), rescale=True, caps=None):
+    """Put a new result into the lines drawn by :func:`plot_response` (and refit the axes)."""
+    caps = caps or {}
     for ax, key in zip(axes, what):
-        data = getattr(res, key)
+        data = _row_data(res, key)
         for i, line in enumerate(ax.get_lines()[: data.shape[1]]):
             line.set_data(res.t, data[:, i])
         if rescale:
-            ax.relim()
-            ax.autoscale_view()
+            fit_limits(ax, res.t, [data], cap=caps.get(key), log=(key == "loge"))
 
 
 def planar_arm_points(q, lengths):
