@@ -13,6 +13,7 @@ dependencies:
   - sympy>=1.12
   - matplotlib-base>=3.7  # matplotlib on PyPI; -base skips the Qt GUI
   - ipywidgets>=8.0
+  - ipympl>=0.9  # live figures in the dashboards
   - control>=0.10  # python-control
   - numba>=0.59
   # test extra

@@ -73,3 +73,70 @@ def test_simulate_many_equals_one_by_one():
     together = ctlib.simulate_many(jobs, workers=2)
     for job, res in zip(jobs, together):
         assert np.array_equal(ctlib.simulate(**job).q, res.q)
+
+
+def _ramp_dashboard():
+    fig, axes = figures.new_figure(2, 1)
+    t = np.linspace(0.0, 1.0, 200)
+    lines = [axes[0].plot(t, t)[0], axes[1].plot(t, t)[0]]
+    axes[0].legend(["ramp"])
+
+    def update(k=1.0):
+        for line in lines:
+            line.set_ydata(k * t)
+        for ax in axes:
+            figures.fit_limits(ax, t, [k * t])     # refits at every call, as dashboards do
+        axes[0].set_title(f"k = {k:g}")
+        return f"k = {k:g}"
+
+    return dashboards.Dashboard(update, fig, k=(1.0, 0.1, 10.0, 0.1)), axes
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_live_redraw_blits_what_a_full_drawing_would_show():
+    dash, axes = _ramp_dashboard()
+    dash.widget()
+    assert dash.full_draws == 1 and dash.blits == 0
+    dash.controls["k"].value = 1.1               # the data leave the y axes: they grow, with room
+    assert dash.full_draws == 2 and axes[0].get_ylim()[1] > 1.1 * 1.15
+    for k in (1.2, 1.3):                         # small steps now fit: only the lines are drawn
+        dash.controls["k"].value = k
+    assert dash.blits == 2 and dash.full_draws == 2
+    assert axes[0].get_title() == "k = 1.3" and dash.history[-1] == {"k": 1.3}
+    blitted = np.asarray(dash.fig.canvas.buffer_rgba()).copy()
+    dash._background = None                      # force a full drawing of the same state
+    dash._draw_live()
+    assert np.array_equal(blitted, np.asarray(dash.fig.canvas.buffer_rgba()))
+    full = dash.full_draws
+    dash.controls["k"].value = 5.0               # the data leave the axes: they rescale
+    assert dash.full_draws == full + 1 and axes[0].get_ylim()[1] >= 5.0
+    dash.controls["k"].value = 0.5               # ... and shrink to a tenth: rescale again
+    assert dash.full_draws == full + 2 and axes[0].get_ylim()[1] < 1.0
+    assert [h["k"] for h in dash.history] == [1.0, 1.1, 1.2, 1.3, 5.0, 0.5]
+    assert axes[0].get_xlim() == (0.0, 1.0)      # x axes are never widened
+
+
+def test_the_output_carries_a_static_image():
+    dash, _ = _ramp_dashboard()
+    bundle = dash._repr_mimebundle_()
+    assert "application/vnd.jupyter.widget-view+json" in bundle
+    import base64
+    assert base64.b64decode(bundle["image/png"])[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "ctlib-drawn" in dash._status.value and '&quot;k&quot;: 1.0' in dash._status.value
+
+
+def test_png_dashboards_without_ipympl(monkeypatch):
+    monkeypatch.setattr(dashboards, "LIVE", False)
+    dash, _ = _ramp_dashboard()
+    image = dash.widget().children[1]
+    first = image.value
+    dash.controls["k"].value = 2.0
+    assert image.value[:8] == b"\x89PNG\r\n\x1a\n" and image.value != first
+
+
+def test_a_failing_update_never_raises_into_the_widget():
+    dash, axes = _ramp_dashboard()
+    dash.widget()
+    dash.update = lambda k: 1 / 0
+    dash.controls["k"].value = 2.0
+    assert dash.text.startswith("⚠") and "division" in dash.text and "⚠" in dash._status.value

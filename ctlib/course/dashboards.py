@@ -1,10 +1,10 @@
-# ctlib/dashboards.py - sliders around a plain update(**params) function
+# ctlib/course/dashboards.py - sliders around a plain update(**params) function
 """Interactive dashboards: an ``update(**params)`` function plus widgets.
 
 A dashboard of the course is a plain function that simulates and redraws an
 existing matplotlib figure, returning a short text (metrics) to print::
 
-    fig = ctlib.course.figures.new_figure(2, 1)
+    fig, axes = ctlib.course.figures.new_figure(2, 1)
     def update(omega_n=10.0):
         ...                      # simulate, set line data on fig's axes
         return f"max |e| = {err:.3g} rad"
@@ -12,27 +12,47 @@ existing matplotlib figure, returning a short text (metrics) to print::
     dash = ctlib.course.dashboards.Dashboard(update, fig, omega_n=(10.0, 2.0, 50.0, 1.0))
     dash                         # shows sliders, the figure and the text
 
-:class:`Dashboard` calls ``update`` once with the default values when it is
-built, so a test run executes the same code a student does.  An exception
-inside ``update`` never reaches the widget as a traceback: the message is
-shown under the figure (and written on it) instead.  ``dash.times`` holds
-the duration of every call in seconds.
+The contract:
 
-Figures are :class:`matplotlib.figure.Figure` objects made without pyplot
-(:func:`ctlib.course.figures.new_figure`), so the notebook shows each only through
-its dashboard, redrawn in place.  Drawing the PNG costs more than the
-simulation (about 0.1-0.3 s against 10 ms), so the dashboard renders it
-itself: without the inline backend's tight bounding box (a second drawing
-pass), and with the layout computed at the first drawing and then kept.
-``dash.render_times`` holds those durations.
+* :class:`Dashboard` calls ``update`` once with the default values when it is
+  built, so a test run executes the same code a student does.
+* An exception inside ``update`` never reaches the widget as a traceback: the
+  message is shown under the figure (and written on it) instead.
+* The figure is **live** (an ipympl canvas): after each ``update`` only what
+  changed is drawn again.  While the axes keep their limits, labels and set of
+  artists, the lines, texts and titles are drawn over a saved background
+  (blitting, a few milliseconds); otherwise the whole figure is drawn once and
+  the layout is recomputed, so new tick labels never overlap the axis labels.
+* Dragging a slider sends values as fast as the kernel takes them: ipywidgets
+  keeps at most one change of a control in flight and replaces any waiting one
+  by the newest, so intermediate values coalesce, a stale value is never drawn
+  after a newer one, and the last value drawn is the slider's final value.
+  ``dash.history`` lists the values drawn, in order.
+* Where no kernel is live (an HTML export, a notebook opened without running
+  it), the output carries a PNG of the figure, so the page is not blank.
+* ``dash.times`` holds the duration of every ``update`` call and
+  ``dash.draw_times`` of every redraw, in seconds; ``dash.full_draws`` and
+  ``dash.blits`` count the two kinds of redraw.
+
+Without ipympl (``LIVE = False``) the figure is shown as a PNG image redrawn
+at every change (slower: 0.1-0.3 s per change).
 """
 from __future__ import annotations
 
+import base64
 import html
+import importlib.util
 import io
+import json
 import time
+import warnings
 
-__all__ = ["Dashboard", "control"]
+import numpy as np
+
+__all__ = ["Dashboard", "control", "LIVE"]
+
+#: Live figures (ipympl) when ipympl is installed; set False to get PNG images.
+LIVE = importlib.util.find_spec("ipympl") is not None
 
 
 def control(spec, name):
@@ -62,6 +82,43 @@ def control(spec, name):
     raise TypeError(f"cannot make a control for {name} from {spec!r}")
 
 
+def _jsonable(value):
+    try:
+        json.dumps(value)
+        return value
+    except (TypeError, ValueError):
+        return repr(value)
+
+
+def _fits(now, old, log=False):
+    """True when the interval ``now`` lies inside ``old`` and spans at least half of it."""
+    (a, b), (c, d) = sorted(now), sorted(old)
+    if not all(np.isfinite([a, b, c, d])) or (log and min(a, c) <= 0):
+        return False
+    if log:
+        a, b, c, d = np.log10([a, b, c, d])
+    return c <= a and b <= d and (b - a) >= 0.5 * (d - c)
+
+
+def _grown(now, old, log=False, margin=0.2):
+    """``now``, widened by ``margin`` of its span on each side where it passes ``old``."""
+    lo, hi = now
+    flip = lo > hi
+    (a, b), (c, d) = sorted(now), sorted(old)
+    if not all(np.isfinite([a, b, c, d])) or (log and min(a, c) <= 0):
+        return now
+    f = np.log10 if log else (lambda x: x)
+    g = (lambda x: 10.0 ** x) if log else (lambda x: x)
+    fa, fb = f(a), f(b)
+    span = fb - fa
+    if a < c:
+        fa -= margin * span
+    if b > d:
+        fb += margin * span
+    out = (float(g(fa)), float(g(fb)))
+    return out[::-1] if flip else out
+
+
 class Dashboard:
     """Widgets around ``update(**params)`` redrawing the figure ``fig``.
 
@@ -70,20 +127,28 @@ class Dashboard:
     update : callable
         ``update(**params)`` redraws ``fig`` and returns a text to show (or None).
     fig : matplotlib.figure.Figure
+        Made without pyplot (:func:`ctlib.course.figures.new_figure`).
     **controls
         One spec per parameter of ``update`` (see :func:`control`).
     """
+
+    #: Keep the axes' limits while the data fit them (see :meth:`_keep_limits`).
+    sticky_limits = True
 
     def __init__(self, update, fig, **controls):
         self.update = update
         self.fig = fig
         self.controls = {name: control(spec, name) for name, spec in controls.items()}
-        self.times = []
-        self.render_times = []
+        self.times, self.draw_times, self.render_times = [], [], []
+        self.full_draws = self.blits = 0
+        self.history = []
         self.text = ""
         self.error = None
-        self._widget = None
-        self.refresh()
+        self._widget = self._status = self._image = None
+        self._background = self._key = None
+        self._shown = {}
+        self._quiet = False
+        self._call(**self.values)
 
     @property
     def values(self):
@@ -91,10 +156,16 @@ class Dashboard:
 
     def refresh(self, **changes):
         """Set some controls (as a student would) and redraw; returns the text."""
-        for name, value in changes.items():
-            self.controls[name].value = value
-        return self._call(**self.values)
+        self._quiet = True
+        try:
+            for name, value in changes.items():
+                self.controls[name].value = value
+        finally:
+            self._quiet = False
+        self._changed()
+        return self.text
 
+    # ------------------------------------------------------------ update
     def _call(self, **params):
         start = time.perf_counter()
         self.error = None
@@ -106,36 +177,171 @@ class Dashboard:
             if self.fig.axes:
                 self.fig.axes[0].set_title(f"⚠ {exc}"[:90], color="tab:red", fontsize=9)
         self.times.append(time.perf_counter() - start)
+        self.history.append(dict(params))
         return self.text
 
-    # ------------------------------------------------------------ display
+    def _changed(self, change=None):
+        if self._quiet:
+            return
+        self._call(**self.values)
+        if self._widget is not None:
+            try:
+                self._redraw()
+            except Exception as exc:    # e.g. a limit matplotlib refuses: say so, no traceback
+                self.error = exc
+                self.text = f"⚠ the figure could not be drawn: {exc}"
+            self._show_status()
+
+    def _show_status(self):
+        """The text, plus (hidden) what was drawn: the values, their number, the times (ms)."""
+        drawn = {"n": len(self.history), "values": {k: _jsonable(v) for k, v in self.values.items()},
+                 "update_ms": round(1e3 * self.times[-1], 2) if self.times else None,
+                 "draw_ms": round(1e3 * self.draw_times[-1], 2) if self.draw_times else None}
+        self._status.value = (f"<pre>{html.escape(self.text)}</pre>"
+                              f"<span class='ctlib-drawn' hidden>{html.escape(json.dumps(drawn))}</span>")
+
+    # ------------------------------------------------------------ drawing
     def render(self):
-        """The figure as PNG bytes (layout frozen after the first call)."""
+        """The figure as PNG bytes (a full drawing, as saved)."""
         start = time.perf_counter()
         buf = io.BytesIO()
         self.fig.savefig(buf, format="png")
-        if self.fig.get_layout_engine() is not None:
-            self.fig.set_layout_engine("none")       # keep the positions just computed
         self.render_times.append(time.perf_counter() - start)
         return buf.getvalue()
 
+    def _redraw(self):
+        start = time.perf_counter()
+        if self._image is not None:             # PNG mode
+            self._image.value = self.render()
+        else:
+            self._draw_live()
+        self.draw_times.append(time.perf_counter() - start)
+
+    def _animated(self):
+        """The artists an update changes: data, texts, titles, legends (drawn over the background)."""
+        out = []
+        for ax in self.fig.axes:
+            out += [*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images, ax.title]
+            if ax.get_legend() is not None:
+                out.append(ax.get_legend())
+        return out
+
+    def _layout_key(self):
+        """What the background shows: when it changes, the whole figure is drawn again."""
+        key = [tuple(map(id, self.fig.axes)), tuple(self.fig.get_size_inches()),
+               tuple(t.get_text() for t in self.fig.texts)]
+        for ax in self.fig.axes:
+            key.append((ax.get_visible(), ax.get_position().bounds, ax.get_xlim(), ax.get_ylim(),
+                        ax.get_xscale(), ax.get_yscale(), ax.get_xlabel(), ax.get_ylabel(),
+                        ax.get_title("left"), ax.get_title("right"),
+                        tuple(map(id, ax.lines)), tuple(map(id, ax.collections)),
+                        tuple(map(id, ax.patches)), tuple(map(id, ax.texts)), tuple(map(id, ax.images)),
+                        id(ax.get_legend())))
+        return tuple(key)
+
+    def _draw_animated(self):
+        for artist in self._animated():
+            if artist.get_visible():
+                artist.axes.draw_artist(artist) if artist.axes is not None else artist.draw(
+                    self.fig.canvas.get_renderer())
+
+    def _on_draw(self, event):
+        """After any full drawing (ours, or one the browser asks for): keep the background."""
+        canvas = self.fig.canvas
+        self._background = canvas.copy_from_bbox(self.fig.bbox)
+        self._shown = {ax: (ax.get_xlim(), ax.get_ylim(), ax.get_xscale(), ax.get_yscale())
+                       for ax in self.fig.axes}
+        self._key = self._layout_key()
+        self._draw_animated()
+
+    def _keep_limits(self):
+        """Axes keep the limits they show while the new data fit them and fill half of them.
+
+        ``update`` may refit its axes at every call; a slider's small step then changes
+        the limits a little, which would cost a full drawing (tens of ms more) and make
+        the axes jitter.  So the shown limits stay while the limits ``update`` asks for
+        lie inside them and span at least half of them.  When the data leave a y axis,
+        it grows 20 % beyond them on that side, so that the next small steps fit too.
+        (``sticky_limits = False`` turns all this off.)
+        """
+        for ax, (xlim, ylim, xscale, yscale) in self._shown.items():
+            if ax not in self.fig.axes or ax.get_aspect() != "auto":
+                continue
+            if (ax.get_xscale(), ax.get_yscale()) != (xscale, yscale):
+                continue
+            if ax.get_xlim() != xlim and _fits(ax.get_xlim(), xlim, log=(xscale == "log")):
+                ax.set_xlim(xlim)
+            now = ax.get_ylim()
+            if now == ylim:
+                continue
+            if _fits(now, ylim, log=(yscale == "log")):
+                ax.set_ylim(ylim)
+            else:
+                ax.set_ylim(_grown(now, ylim, log=(yscale == "log")))
+
+    def _draw_live(self):
+        for artist in self._animated():
+            artist.set_animated(True)
+        if self.sticky_limits:
+            self._keep_limits()
+        canvas = self.fig.canvas
+        if self._background is None or self._layout_key() != self._key:
+            canvas.draw()                       # background, then _on_draw, then one frame sent
+            self.full_draws += 1
+        else:
+            canvas.restore_region(self._background)
+            self._draw_animated()
+            canvas.blit(self.fig.bbox)          # ipympl sends only the pixels that changed
+            self.blits += 1
+
+    def _live_view(self):
+        from ipympl.backend_nbagg import Canvas, FigureManager
+
+        canvas = Canvas(self.fig)
+        with warnings.catch_warnings():   # ipympl 0.9-0.10's toolbar calls traitlets the old way
+            warnings.filterwarnings("ignore", category=DeprecationWarning, module="traitlets")
+            warnings.filterwarnings("ignore", message="Passing unrecognized arguments", category=DeprecationWarning)
+            manager = FigureManager(canvas, 0)
+        manager.resize(*self.fig.bbox.size)     # the page's canvas gets the figure's size
+        canvas.syncing_data_url = False         # frames go to the page as they are drawn
+        canvas.header_visible = False
+        canvas.footer_visible = False
+        canvas.toolbar_visible = False
+        canvas.resizable = False
+        canvas.mpl_connect("draw_event", self._on_draw)
+        return canvas
+
+    # ------------------------------------------------------------ display
     def widget(self):
-        """The ipywidgets box: controls, figure and text."""
+        """The ipywidgets box: controls, figure (a live canvas) and text."""
         if self._widget is None:
             import ipywidgets as w
-            from IPython.display import Image, display
 
-            status = w.HTML()
-
-            def show(**params):
-                status.value = "<pre>" + html.escape(self._call(**params)) + "</pre>"
-                display(Image(data=self.render(), format="png"))
-
-            out = w.interactive_output(show, self.controls)
-            self._widget = w.VBox([w.VBox(list(self.controls.values())), out, status])
+            self._status = w.HTML()
+            if LIVE:
+                view = self._live_view()
+            else:
+                self._image = view = w.Image(format="png")
+            for c in self.controls.values():
+                c.observe(self._changed, names="value")
+            self._widget = w.VBox([w.VBox(list(self.controls.values())), view, self._status])
+            self._redraw()
+            self._show_status()
         return self._widget
 
-    def _ipython_display_(self):
-        from IPython.display import display
+    def _static_png(self):
+        """PNG of the figure as drawn last (the live canvas's pixels, or a new rendering)."""
+        if self._image is not None:
+            return self._image.value
+        from PIL import Image
 
-        display(self.widget())
+        buf = io.BytesIO()
+        Image.fromarray(np.asarray(self.fig.canvas.buffer_rgba())).save(buf, format="png",
+                                                                          compress_level=1)
+        return buf.getvalue()
+
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        bundle = self.widget()._repr_mimebundle_(include=include, exclude=exclude)
+        bundle = dict(bundle or {})
+        bundle["image/png"] = base64.b64encode(self._static_png()).decode("ascii")
+        return bundle
