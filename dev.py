@@ -122,7 +122,18 @@ def ensure_installed(command):
     STAMP.write_text(json.dumps({"extras": extras, "hash": stamp_hash(extras)}))
 
 
+def warm_in_background():
+    """Compile the course's loops and laws while JupyterLab starts (see ctlib/course/warm.py)."""
+    log = VENV / "ctlib-warm.log"
+    with open(log, "w") as out:
+        subprocess.Popen([venv_python(), "-m", "ctlib.course.warm"], stdout=out, stderr=subprocess.STDOUT,
+                         stdin=subprocess.DEVNULL, cwd=ROOT)
+    say(f"compiling the course's simulation code in the background (the first time about 30-60 s, "
+        f"then a second or two; log: {log.relative_to(ROOT)})")
+
+
 def lab(args):
+    warm_in_background()
     cmd = [venv_python(), "-m", "jupyter", "lab", "notebooks"]
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         cmd.append("--allow-root")  # e.g. in a container

@@ -324,6 +324,9 @@ def digital_computed_torque(model, kp, kv, velocity_filter=None, ki=0.0, inner_e
         raise ValueError(f"inner_every must be >= 1, got {inner_every}")
     n = model.n
     vf = velocity_filter
+    if vf is not None and not isinstance(vf, VelocityFilter):
+        raise TypeError("velocity_filter must be None or a ctlib.controllers.VelocityFilter(nu, ...), "
+                        f"got {vf!r}")
     velocity = 0.0 if vf is None else (1.0 if vf.error_filter else 2.0)
     settings = [0.0,                                         # Ts, set by simulate
                 vf.nu if vf else 0.0, (1.0 - vf.nu) if vf and vf.unit_gain else 1.0, velocity,

@@ -196,7 +196,8 @@ class Dashboard:
         """The text, plus (hidden) what was drawn: the values, their number, the times (ms)."""
         drawn = {"n": len(self.history), "values": {k: _jsonable(v) for k, v in self.values.items()},
                  "update_ms": round(1e3 * self.times[-1], 2) if self.times else None,
-                 "draw_ms": round(1e3 * self.draw_times[-1], 2) if self.draw_times else None}
+                 "draw_ms": round(1e3 * self.draw_times[-1], 2) if self.draw_times else None,
+                 "full_draws": self.full_draws, "blits": self.blits}
         self._status.value = (f"<pre>{html.escape(self.text)}</pre>"
                               f"<span class='ctlib-drawn' hidden>{html.escape(json.dumps(drawn))}</span>")
 

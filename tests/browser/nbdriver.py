@@ -72,8 +72,30 @@ _JS_HELPERS = r"""
   if (window.__ctlibHelpers) return;
   const OUT = '.jp-OutputArea-output';
   const CONTROL = '.widget-slider, .widget-hslider, .widget-dropdown';
-  const FIGURE = '.widget-output img';
-  const isDashboard = (el) => !!(el.querySelector(CONTROL) && el.querySelector('.widget-output'));
+  // A figure: a PNG in an Output or Image widget, or a live ipympl canvas (its lower canvas).
+  const FIGURE = '.widget-output img, img.widget-image, .jupyter-matplotlib-canvas-div canvas';
+  const isDashboard = (el) => !!(el.querySelector(CONTROL) && el.querySelector(FIGURE));
+  // A live canvas gets a new frame when ipympl draws its image onto it: count those draws
+  // (cheap), and hash the pixels only when a frame came.
+  const LIVE_CANVAS = '.jupyter-matplotlib-canvas-div canvas';
+  if (!CanvasRenderingContext2D.prototype.__ctlibCounted) {
+    const draw = CanvasRenderingContext2D.prototype.drawImage;
+    CanvasRenderingContext2D.prototype.drawImage = function (...args) {
+      const out = draw.apply(this, args);
+      const c = this.canvas;
+      if (c && c.matches && c.matches(LIVE_CANVAS)) { c.__ctlibFrames = (c.__ctlibFrames || 0) + 1; c.__ctlibLast = performance.now(); }
+      return out;
+    };
+    CanvasRenderingContext2D.prototype.__ctlibCounted = true;
+  }
+  // What a canvas shows, as a number: FNV-1a over a sample of its pixels; null while blank.
+  const canvasHash = (c) => {
+    if (!c.width || !c.height) return null;
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let h = 2166136261, ink = 0;
+    for (let k = 0; k < d.length; k += 28) { h = Math.imul(h ^ d[k], 16777619); ink |= d[k + 3]; }
+    return ink ? 'canvas:' + (h >>> 0).toString(16) : null;
+  };
   const text = (el) => (el.innerText || el.textContent || '');
   const first = (s, n) => s.trim().split('\n').slice(0, n).join(' | ').slice(0, 400);
   const EXC_LINE = /^\s*[A-Za-z_][\w.]*(Error|Exception|Interrupt|Exit): /m;
@@ -101,7 +123,46 @@ _JS_HELPERS = r"""
       return roots.length;
     },
     root(i) { return document.querySelector(`[data-ctlib-dashboard="${i}"]`); },
-    figure(i) { const r = this.root(i); const img = r && r.querySelector(FIGURE); return img ? img.src : null; },
+    figure(i) {
+      const r = this.root(i); const el = r && r.querySelector(FIGURE);
+      if (!el) return null;
+      return el.tagName === 'CANVAS' ? canvasHash(el) : el.src;
+    },
+    canvas(i) { const r = this.root(i); return r ? r.querySelector(LIVE_CANVAS) : null; },
+    live(i) { return !!this.canvas(i); },
+    // What ctlib's Dashboard says it drew last: {n, values, update_ms, draw_ms} (hidden in its status).
+    drawn(i) {
+      const r = this.root(i); const el = r && r.querySelector('.ctlib-drawn');
+      try { return el ? JSON.parse(el.textContent) : null; } catch (e) { return null; }
+    },
+    // Record, while a slider is dragged, every status the kernel sends and every new frame.
+    record(i) {
+      const r = this.root(i);
+      const rec = { drawn: [], frames: [], tInput: null, last: this.figure(i) };
+      const el = r.querySelector('.widget-html');
+      const onInput = () => { if (rec.tInput === null) rec.tInput = performance.now(); };
+      r.addEventListener('pointerdown', onInput, true);
+      const obs = new MutationObserver(() => { const d = this.drawn(i); if (d) rec.drawn.push(d); });
+      if (el) obs.observe(el, { subtree: true, childList: true, characterData: true });
+      let on = true;
+      const c = this.canvas(i);
+      let seen = c ? (c.__ctlibFrames || 0) : 0;
+      const tick = () => {
+        if (!on) return;
+        if (c) {
+          const frames = c.__ctlibFrames || 0;
+          if (frames !== seen) { seen = frames; rec.frames.push(c.__ctlibLast); }
+        } else {
+          const now = this.figure(i);
+          if (now !== null && now !== rec.last) { rec.frames.push(performance.now()); rec.last = now; }
+        }
+        requestAnimationFrame(tick);
+      };
+      requestAnimationFrame(tick);
+      rec.stop = () => { on = false; obs.disconnect(); r.removeEventListener('pointerdown', onInput, true); };
+      window.__ctlibRecord = rec;
+      return true;
+    },
     // The dashboard's text (ctlib: the HTML status under the figure) and printed text
     // outputs of its Output widget; not the controls, whose readouts always change.
     status(i) {
@@ -151,7 +212,8 @@ _JS_HELPERS = r"""
     },
     // Dashboards whose Output widget has no figure yet.
     withoutFigure() {
-      return this.dashboards().map((el, i) => [i + 1, !!el.querySelector(FIGURE)]).filter(x => !x[1]).map(x => x[0]);
+      this.tag();
+      return this.dashboards().map((el, i) => [i + 1, this.figure(i + 1) !== null]).filter(x => !x[1]).map(x => x[0]);
     },
     labels(i) {
       const r = this.root(i);
@@ -169,9 +231,20 @@ _JS_HELPERS = r"""
       const onInput = () => { if (probe.tInput === null) probe.tInput = performance.now(); };
       document.addEventListener('keydown', onInput, true);
       document.addEventListener('change', onInput, true);
+      const c = this.canvas(i);
+      let seen = c ? (c.__ctlibFrames || 0) : 0;
       const check = () => {
-        const now = this.figure(i);
-        if (probe.tChanged === null && now !== null && now !== before) probe.tChanged = performance.now();
+        if (c) {            // a live canvas: look at its pixels only when a new frame came
+          const frames = c.__ctlibFrames || 0;
+          if (probe.tChanged === null && frames !== seen) {
+            seen = frames;
+            const now = canvasHash(c);
+            if (now !== null && now !== before) probe.tChanged = c.__ctlibLast;
+          }
+        } else {
+          const now = this.figure(i);
+          if (probe.tChanged === null && now !== null && now !== before) probe.tChanged = performance.now();
+        }
         if (probe.error === null) { const e = this.errorsIn(this.root(i) || document); if (e.length) probe.error = e.join('; '); }
       };
       const obs = new MutationObserver(check);
@@ -215,18 +288,30 @@ class DashboardResult:
     frontend: str
     index: int
     label: str
-    page_ms: list = field(default_factory=list)   # keydown -> MutationObserver saw new image
+    page_ms: list = field(default_factory=list)   # keydown -> the page shows the new figure
     wall_ms: list = field(default_factory=list)   # Python: press -> wait_for_function returned
     statuses: list = field(default_factory=list)
     problems: list = field(default_factory=list)
     screenshot: Path | None = None
+    live: bool = False                            # the figure is an ipympl canvas
+    kernel_ms: list = field(default_factory=list)  # update + redraw in the kernel, per move
+    update_ms: list = field(default_factory=list)  # of which update() (the simulation)
+    redraws: str = ""                              # full drawings / blits so far
+    drag: dict = field(default_factory=dict)       # steps, frames, fps, values drawn
 
     def summary(self):
         def stat(xs, f):
             return f"{f(xs):.0f}" if xs else "-"
+        def p95(xs):
+            xs = sorted(xs)
+            return xs[min(len(xs) - 1, round(0.95 * (len(xs) - 1)))]
         return {
             "median_page": stat(self.page_ms, statistics.median), "max_page": stat(self.page_ms, max),
+            "p95_page": stat(self.page_ms, p95),
             "median_wall": stat(self.wall_ms, statistics.median), "max_wall": stat(self.wall_ms, max),
+            "median_kernel": stat(self.kernel_ms, statistics.median),
+            "median_update": stat(self.update_ms, statistics.median),
+            "fps": f"{self.drag['fps']:.1f}" if self.drag.get("fps") else "-",
         }
 
 
@@ -441,6 +526,11 @@ def _one_move(page, i, root, control, bound_s, result):
         pass
     status = _status(page, i)
     result.statuses.append(status)
+    drawn = _js(page, "(i) => window.__ctlibHelpers.drawn(i)", i)
+    if drawn and drawn.get("update_ms") is not None and drawn.get("draw_ms") is not None:
+        result.kernel_ms.append(drawn["update_ms"] + drawn["draw_ms"])
+        result.update_ms.append(drawn["update_ms"])
+        result.redraws = f"{drawn.get('full_draws', '?')} full / {drawn.get('blits', '?')} blit"
     if "⚠" in (status or ""):
         result.problems.append(f"status shows a caught error after moving {control['label']!r}: "
                                f"{status[:200]!r}")
@@ -448,7 +538,88 @@ def _one_move(page, i, root, control, bound_s, result):
     return True, status != status_before
 
 
-def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, screenshot=None):
+def _number(text):
+    try:
+        return float(str(text).replace("\u2212", "-").strip())
+    except ValueError:
+        return None
+
+
+def drag_slider(page, i, root, control, bound_s, result, steps=20, step_ms=30):
+    """Drag a slider with the mouse across its range in ``steps`` steps, as a hand does.
+
+    Checks that the values the kernel drew came in order (never a stale one after a newer
+    one) and that the last one drawn is the slider's final value; reports frames per second
+    (new figures seen in the page from the press to the last frame).
+    """
+    slider = root.locator(".widget-slider, .widget-hslider").nth(control["nth"])
+    handle = slider.locator(".noUi-handle").first
+    track = slider.locator(".noUi-target").first
+    hb, tb = handle.bounding_box(), track.bounding_box()
+    if not hb or not tb:
+        result.problems.append(f"slider {control['label']!r} has no box to drag")
+        return
+    now, lo, hi = (float(handle.get_attribute(a)) for a in ("aria-valuenow", "aria-valuemin", "aria-valuemax"))
+    right = now <= (lo + hi) / 2
+    x0, y = hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2
+    x1 = tb["x"] + tb["width"] - 2 if right else tb["x"] + 2
+    _js(page, "(i) => window.__ctlibHelpers.record(i)", i)
+    page.mouse.move(x0, y)
+    page.mouse.down()
+    for k in range(1, steps + 1):
+        page.mouse.move(x0 + (x1 - x0) * k / steps, y)
+        page.wait_for_timeout(step_ms)
+    page.mouse.up()
+    readout = slider.locator(".widget-readout")
+    final_text = readout.first.inner_text() if readout.count() else handle.get_attribute("aria-valuenow")
+    final = _number(final_text)
+    step = None
+    deadline = time.monotonic() + bound_s
+    key = None
+    while True:
+        rec = page.evaluate("() => { const r = window.__ctlibRecord;"
+                            " return {drawn: r.drawn, frames: r.frames, tInput: r.tInput}; }")
+        drawn = rec["drawn"]
+        if drawn and key is None:
+            first = drawn[0]["values"]
+            changed = [k for k, v in drawn[-1]["values"].items() if first.get(k) != v]
+            key = changed[0] if changed else None
+        if drawn and key is not None:
+            last = drawn[-1]["values"][key]
+            done = (_number(last) is not None and final is not None
+                    and abs(_number(last) - final) <= 1e-3 * max(1.0, abs(final)) + 0.5 * (step or 0)) \
+                or str(last) == str(final_text)
+            if done:
+                break
+        if time.monotonic() > deadline:
+            result.problems.append(
+                f"after dragging {control['label']!r} to {final_text}, the figure did not show the final "
+                f"value within {bound_s:g} s (last drawn: {drawn[-1]['values'] if drawn else None})")
+            break
+        page.wait_for_timeout(100)
+    page.wait_for_timeout(300)   # frames still on their way
+    rec = page.evaluate("() => { const r = window.__ctlibRecord; r.stop();"
+                        " return {drawn: r.drawn, frames: r.frames, tInput: r.tInput}; }")
+    drawn, frames = rec["drawn"], rec["frames"]
+    seq = [d["n"] for d in drawn]
+    if any(b <= a for a, b in zip(seq, seq[1:])):
+        result.problems.append(f"dragging {control['label']!r}: updates arrived out of order ({seq})")
+    if key is not None:
+        vals = [_number(d["values"][key]) for d in drawn]
+        if all(v is not None for v in vals):
+            bad = [(a, b) for a, b in zip(vals, vals[1:]) if (b < a if right else b > a)]
+            if bad:
+                result.problems.append(f"dragging {control['label']!r}: a stale value was drawn after a "
+                                       f"newer one ({bad[:3]})")
+    fps = None
+    if len(frames) >= 2 and frames[-1] > frames[0]:
+        fps = (len(frames) - 1) / ((frames[-1] - frames[0]) / 1000.0)
+    result.drag = {"steps": steps, "drawn": len(drawn), "frames": len(frames), "fps": fps,
+                   "key": key, "final": final_text}
+
+
+def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, screenshot=None,
+                       drag=True):
     """Move the first control of dashboard ``i`` ``moves`` times; check figure and status."""
     root = page.locator(f'[{DASH_ATTR}="{i}"]')
     labels = _js(page, "(i) => window.__ctlibHelpers.labels(i)", i)
@@ -459,6 +630,7 @@ def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, scree
     sliders = [c for c in controls if c["kind"] == "slider"]
     main = (sliders or controls)[0]
     result = DashboardResult(notebook, frontend, i, main["label"])
+    result.live = bool(_js(page, "(i) => window.__ctlibHelpers.live(i)", i))
     status0 = _status(page, i)
     result.statuses.append(status0)
     if "⚠" in (status0 or ""):
@@ -485,6 +657,9 @@ def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, scree
     if not changed_any:
         result.problems.append("the status text never changed after moving the controls: the new "
                                f"values may not reach the kernel (text: {status0[:120]!r})")
+        return result
+    if drag and sliders:
+        drag_slider(page, i, root, sliders[0], bound_s, result)
     return result
 
 
@@ -507,23 +682,45 @@ def drive(page, notebook, frontend, *, bound_s=10.0, moves=5, shot_dir=None):
     return result
 
 
-def latency_table(results, target_ms=250):
-    """Markdown table: one row per dashboard."""
+def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
+    """Markdown table: one row per dashboard, then the medians over all of them."""
     lines = [
-        f"| notebook | frontend | dashboard | first slider | moves | median (ms) | max (ms) | "
-        f"median wall (ms) | max wall (ms) | median ≤ {target_ms} ms |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| notebook | frontend | dashboard | first slider | figure | moves | kernel median (ms) | "
+        f"of which update (ms) | redraws | "
+        f"median (ms) | p95 (ms) | max (ms) | median wall (ms) | drag: frames | drag: fps | "
+        f"median ≤ {target_ms} ms |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    page, kernel, fps = [], [], []
     for nb in results:
         if not nb.dashboards:
-            lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) | | | | | | | |")
+            lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) |" + " |" * 13)
         for d in nb.dashboards:
             s = d.summary()
+            page += d.page_ms
+            kernel += d.kernel_ms
+            if d.drag.get("fps"):
+                fps.append(d.drag["fps"])
             ok = ("yes" if d.page_ms and statistics.median(d.page_ms) <= target_ms else
                   "no" if d.page_ms else "-")
-            lines.append(f"| {d.notebook} | {d.frontend} | {d.index} | {d.label} | {len(d.wall_ms)} | "
-                         f"{s['median_page']} | {s['max_page']} | {s['median_wall']} | {s['max_wall']} | {ok} |")
+            lines.append(f"| {d.notebook} | {d.frontend} | {d.index} | {d.label} | "
+                         f"{'live' if d.live else 'png'} | {len(d.wall_ms)} | {s['median_kernel']} | "
+                         f"{s['median_update']} | {d.redraws} | "
+                         f"{s['median_page']} | {s['p95_page']} | {s['max_page']} | {s['median_wall']} | "
+                         f"{d.drag.get('frames', '-')} | {s['fps']} | {ok} |")
     lines.append("")
-    lines.append("median/max: in the page, keydown → MutationObserver sees the new figure image; "
+    if page:
+        srt = sorted(page)
+        p95 = srt[min(len(srt) - 1, round(0.95 * (len(srt) - 1)))]
+        kern = (f"; kernel callback (update + redraw) median {statistics.median(kernel):.0f} ms "
+                f"(target ≤ {kernel_ms})") if kernel else ""
+        lines.append(f"All moves ({len(page)}): slider → changed figure median {statistics.median(page):.0f} ms "
+                     f"(target ≤ {target_ms}), p95 {p95:.0f} ms (target ≤ {p95_ms}){kern}.")
+        if fps:
+            lines.append(f"Dragging a slider end to end (20 steps in about 0.6 s): median {statistics.median(fps):.1f} "
+                         "new figures per second.")
+        lines.append("")
+    lines.append("median/p95/max: in the page, key press → the figure shows new pixels (an image's bytes "
+                 "or a live canvas's pixels); kernel: the Dashboard's own timing of update + redraw; "
                  "wall: Python, key press → wait_for_function returned.")
     return "\n".join(lines) + "\n"

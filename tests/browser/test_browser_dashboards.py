@@ -24,7 +24,7 @@ from nbdriver import BOUND_S, RESULTS, RUN_TIMEOUT_S, notebooks, write_report
 
 pytestmark = pytest.mark.browser
 
-MOVES = 5  # slider moves per dashboard (latency: median and max over these)
+MOVES = 8  # slider moves per dashboard (latency: median, p95 and max over these)
 
 
 def run_in_lab(page, lab, serve_dir, relpath, shot_dir, *, bound_s=BOUND_S, moves=MOVES):

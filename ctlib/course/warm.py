@@ -1,0 +1,61 @@
+# ctlib/course/warm.py - compile what the course runs, before a student's first slider
+"""Compile the course's simulation code ahead of time: ``python -m ctlib.course.warm``.
+
+Numba compiles each arm's Runge-Kutta loop and each built-in law the first
+time it runs (5-15 s for a loop, about a second for a law) and keeps the
+machine code on disk.  ``python3 dev.py lab`` runs this module in the
+background while JupyterLab starts, so that a fresh checkout's first slider
+responds like every later one.  With a warm cache it takes a second or two.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+
+from .. import arms, cartesian, controllers, paths, simulate
+
+__all__ = ["warm"]
+
+
+def _joint_laws(arm):
+    """(controller, simulate's extra arguments) for every built-in joint-space law."""
+    n = arm.n
+    digital = {"Ts": 0.01}
+    return [(controllers.computed_torque(arm, 100.0, 20.0), {}),
+            (controllers.computed_torque(arm, 100.0, 20.0, 500.0), {}),
+            (controllers.approximate_computed_torque(arm, 100.0, 20.0), {}),
+            (controllers.pd_gravity(arm, 100.0, 20.0), {}),
+            (controllers.independent_joint([100.0] * n, [20.0] * n, [10.0] * n), {}),
+            (controllers.zero_torque(), {}),
+            (controllers.digital_computed_torque(arm, 100.0, 20.0), digital),
+            (controllers.digital_computed_torque(arm, 100.0, 20.0, velocity_filter=controllers.VelocityFilter(0.5)), digital)]
+
+
+def warm(verbose=True):
+    """Run every built-in law once on each arm of the course (a few steps each); returns seconds."""
+    start = time.perf_counter()
+    planar = arms.two_link_planar()
+    for arm in (planar, arms.two_link_polar(), arms.three_link_planar()):
+        t0 = time.perf_counter()
+        ref = paths.constant(np.full(arm.n, 0.1))
+        for law, extra in _joint_laws(arm):
+            simulate(arm, law, ref, t_final=0.02, dt=0.005, **extra)
+        if verbose:
+            print(f"ctlib warm: {arm.name}: loop and built-in laws ready ({time.perf_counter() - t0:.1f} s)",
+                  flush=True)
+    t0 = time.perf_counter()
+    circle = paths.circle((1.2, 0.8), 0.2, 2 * math.pi)
+    cartesian.simulate_cartesian(planar, cartesian.cartesian_computed_torque(planar, circle, 100.0, 20.0),
+                                 0.02, dt=0.005)
+    if verbose:
+        print(f"ctlib warm: Cartesian computed torque ready ({time.perf_counter() - t0:.1f} s)", flush=True)
+    return time.perf_counter() - start
+
+
+if __name__ == "__main__":
+    total = warm()
+    print(f"ctlib warm: done in {total:.1f} s", flush=True)
+    sys.exit(0)
