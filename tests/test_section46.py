@@ -1,5 +1,5 @@
 # test_section46.py - tests of ctlib.section46 (notebook 4.6, optimal outer loop)
-"""LQ design of the computed-torque outer loop: gains, margins, step choice, dashboards, checks."""
+"""LQ design of the computed-torque outer loop: gains, margins, dashboards, checks."""
 import math
 import time
 
@@ -10,6 +10,7 @@ from scipy.linalg import solve_continuous_are
 
 import ctlib
 from ctlib import section46 as s46
+from ctlib.course import setups
 from ctlib.controllers import lq_gains, lq_gains_riccati
 
 WEIGHTS = [(1.0, 0.0, 1.0), (1e4, 200.0, 1.0), (2.0, 3.0, 5.0), (400.0, 10.0, 0.1)]
@@ -30,22 +31,29 @@ def pd_gravity(t, q, qd, q_d, qd_d, qdd_d, p):
 
 
 LAWS = {"PD-gravity": pd_gravity, "approximate CT": pd_computed_torque}
-REF = s46.example_reference()
+REF = setups.sinusoid_441()
 
 
-def test_rank_tests():
-    assert s46.rank_tests(1.0, 0.0)["rank_V"] == 2
-    assert s46.rank_tests(0.0, 1.0)["rank_V"] == 1          # position error not observed
-    t = s46.rank_tests(np.eye(2), np.zeros((2, 2)))
-    assert t["rank_U"] == 4 and t["rank_V"] == 4 and t["states"] == 4
-    np.testing.assert_allclose(s46.sqrt_psd(np.diag([4.0, 9.0])), np.diag([2.0, 3.0]))
-    with pytest.raises(ValueError, match="semidefinite"):
-        s46.sqrt_psd(np.diag([1.0, -1.0]))
+def lqr_gains(Qp, Qv, R):
+    """(Kp, Kv) from control.lqr on the n-joint double integrator, Q = blockdiag(Qp, Qv)."""
+    import control
+
+    n = len(Qp)
+    A, B = s46.double_integrator(n)
+    K, _, _ = control.lqr(A, B, np.block([[Qp, np.zeros((n, n))], [np.zeros((n, n)), Qv]]), R)
+    return K[:, :n], K[:, n:]
+
+
+def rk4_step_size(kp, kv, t_final=s46.TRADEOFF_T, dt_max=1e-3, max_steps=60000):
+    """The notebook's step rule: largest dt = t_final / N with |p| dt <= 1, dt <= dt_max."""
+    fastest = float(np.abs(np.roots([1.0, kv, kp])).max())
+    n_steps = min(max(math.ceil(t_final / dt_max - 1e-9), math.ceil(t_final * fastest)), max_steps)
+    return t_final / n_steps, fastest * t_final / n_steps <= 2.5
 
 
 @pytest.mark.parametrize("Qp, Qv, R", WEIGHTS + [([1e6, 1e4], [0.0, 50.0], [1.0, 2.0])])
 def test_closed_form_and_riccati_equal_control_lqr(Qp, Qv, R):
-    Kp_l, Kv_l = s46.lqr_gains(np.diag(np.atleast_1d(Qp)), np.diag(np.atleast_1d(Qv)),
+    Kp_l, Kv_l = lqr_gains(np.diag(np.atleast_1d(Qp)), np.diag(np.atleast_1d(Qv)),
                                np.diag(np.atleast_1d(R)))
     kp, kv = lq_gains(Qp, Qv, R)
     np.testing.assert_allclose(np.diag(np.atleast_1d(kp)), Kp_l, atol=1e-9)
@@ -57,13 +65,15 @@ def test_riccati_gains_of_coupled_weights_equal_control_lqr():
     for Qv, R in [(10 * np.eye(2), np.eye(2)), (np.diag([1.0, 40.0]), np.eye(2)),
                   (10 * np.eye(2), np.diag([1.0, 4.0]))]:
         Kp_r, Kv_r = lq_gains_riccati(Qp, Qv, R)
-        Kp_l, Kv_l = s46.lqr_gains(Qp, Qv, R)
+        Kp_l, Kv_l = lqr_gains(Qp, Qv, R)
         np.testing.assert_allclose(Kp_r, Kp_l, atol=1e-8)
         np.testing.assert_allclose(Kv_r, Kv_l, atol=1e-8)
 
 
-def test_margins_and_return_difference():
-    gm, pm, wc = s46.margins(100.0, 20.0)
+def test_phase_margin_formula_equals_control_margin():
+    import control
+
+    gm, pm, _, wc = control.margin(control.tf([20.0, 100.0], [1.0, 0.0, 0.0]))
     assert math.isinf(gm)
     assert (pm, wc) == pytest.approx(s46.phase_margin_formula(100.0, 20.0), abs=1e-8)
     # closed form by hand: w_c^2 = (400 + sqrt(160000 + 40000)) / 2
@@ -73,27 +83,6 @@ def test_margins_and_return_difference():
     pm_min = math.degrees(math.atan(math.sqrt(2 * (1 + math.sqrt(2)))))
     for kp in (1.0, 100.0, 1e4):
         assert s46.phase_margin_formula(*lq_gains(kp**2, 0.0, 1.0))[0] == pytest.approx(pm_min)
-    assert s46.return_difference_min(100.0, 20.0) >= 1 - 1e-9
-    assert s46.return_difference_min(100.0, 6.0) < 0.6
-    Kp, Kv = lq_gains_riccati(np.array([[100.0, 30.0], [30.0, 50.0]]), np.diag([1.0, 40.0]), np.eye(2))
-    assert s46.return_difference_min(Kp, Kv) >= 1 - 1e-9
-
-
-def test_margin_figure_labels_and_legend_off_the_nyquist_curve():
-    fig = s46.margin_figure([("a", 100.0, 20.0), ("b", 100.0, 6.0)])
-    FigureCanvasAgg(fig).draw()
-    axes = {ax.get_xlabel(): ax for ax in fig.axes}
-    assert "frequency ω (rad/s)" in axes and "Re L(jω) (1)" in axes
-    nyq = axes["Re L(jω) (1)"]
-    legend_box = nyq.get_legend().get_window_extent()
-    assert not legend_box.overlaps(nyq.get_window_extent())       # beside the plot, not on it
-    assert all(ax.get_ylabel() for ax in fig.axes)
-
-
-def test_lq_family_and_damping_ratio():
-    assert s46.lq_family(100.0, 20.0) and s46.lq_family(100.0, math.sqrt(200.0))
-    assert not s46.lq_family(100.0, 6.0)
-    assert s46.damping_ratio(100.0, 20.0) == pytest.approx(1.0)
 
 
 def test_gain_vector():
@@ -114,33 +103,11 @@ def test_notebook_laws_equal_the_builtin_ones():
         q, qd = rng.normal(size=2), rng.normal(size=2)
         np.testing.assert_allclose(pd_computed_torque(t, q, qd, *REF(t), p), ct.torque(t, q, qd, REF(t)))
         np.testing.assert_allclose(pd_gravity(t, q, qd, *REF(t), p), pdg.torque(t, q, qd, REF(t)))
-    plant = s46.mismatched_plant(1.0, 0.1)
+    plant = setups.mismatched_arm(1.0, 0.1)
     assert plant.values["m2"] == 2.0 and plant.values["fd1"] == 0.1
     ours = ctlib.simulate(plant, pd_gravity, REF, 0.5, params=p)
     builtin = ctlib.simulate(plant, pdg, REF, 0.5)
     np.testing.assert_allclose(ours.q, builtin.q, atol=1e-10)
-
-
-# --- the Runge-Kutta step of the trade-off runs --------------------------------------------
-
-def test_rk4_stability_limit_on_the_real_axis():
-    """The 2.78 of rk4_step: |R(z)| = 1 for R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 at z = -2.785."""
-    def R(z):
-        return 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
-
-    assert abs(R(-2.78)) < 1 < abs(R(-2.79))
-    assert all(abs(R(-z)) < 1 for z in np.linspace(0.01, 2.78, 200))
-
-
-def test_rk4_step_follows_the_fastest_pole():
-    assert s46.rk4_step(100.0, 20.0) == (1e-3, True)
-    kp, kv = lq_gains(1e4, 1e5, 1e-3)                 # the issue's case: kv = 1e4
-    dt, fine = s46.rk4_step(kp, kv)
-    fastest = np.abs(np.roots([1.0, kv, kp])).max()
-    assert fine and fastest * dt <= 1.0 + 1e-9 and fastest * dt > 0.9
-    n = s46.TRADEOFF_T / dt
-    assert abs(n - round(n)) < 1e-9                    # a whole number of steps
-    assert s46.rk4_step(kp, kv, max_steps=3000) == (1e-3, False)
 
 
 def test_every_tradeoff_setting_runs():
@@ -149,7 +116,7 @@ def test_every_tradeoff_setting_runs():
         for Qv in (1e-2, 1e2, 1e6):
             for R in (1e-3, 1.0, 1e3):
                 kp, kv = lq_gains(Qp, Qv, R)
-                dt, fine = s46.rk4_step(kp, kv)
+                dt, fine = rk4_step_size(kp, kv)
                 res = ctlib.simulate(ARM, pd_computed_torque, REF, s46.TRADEOFF_T, dt=dt,
                                      params=s46.gain_vector(kp, kv))
                 assert fine and res.ok, (Qp, Qv, R, res.status)
@@ -164,7 +131,7 @@ def timed(update, **params):
 
 
 def test_tradeoff_dashboard_plots_the_run_of_each_slider_setting():
-    update, fig, controls = s46.tradeoff_dashboard(pd_computed_torque, ARM)
+    update, fig, controls = s46.tradeoff_dashboard(pd_computed_torque, ARM, rk4_step_size)
     assert set(controls) == {"Qp", "Qv", "R"}
     ax_poles, ax_e, ax_tau = fig.axes
     for params in ({}, {"Qp": 1e6}, {"Qv": 0.01}, {"R": 0.01}, {"R": 100.0},
@@ -173,10 +140,10 @@ def test_tradeoff_dashboard_plots_the_run_of_each_slider_setting():
         print(f"tradeoff dashboard {params}: {ms:.1f} ms")
         w = {"Qp": 1e4, "Qv": 200.0, "R": 1.0} | params
         kp, kv = lq_gains(w["Qp"], w["Qv"], w["R"])
-        dt, _ = s46.rk4_step(kp, kv)
+        dt, _ = rk4_step_size(kp, kv)
         direct = ctlib.simulate(ARM, ctlib.controllers.computed_torque(ARM, kp, kv), REF,
                                 s46.TRADEOFF_T, dt=dt)
-        k = s46.plot_stride(direct.t.size)
+        k = math.ceil(direct.t.size / s46.PLOT_POINTS)
         for i in range(2):
             np.testing.assert_allclose(ax_e.get_lines()[i].get_xdata(), direct.t[::k])
             np.testing.assert_allclose(ax_e.get_lines()[i].get_ydata(), direct.e[::k, i], atol=1e-9)
@@ -191,9 +158,9 @@ def test_tradeoff_dashboard_plots_the_run_of_each_slider_setting():
     assert ax_e.get_lines()[1].get_ydata()[0] == pytest.approx(0.1)      # e_2(0) = 0.1 rad
 
 
-def test_tradeoff_dashboard_says_step_too_large(monkeypatch):
-    update, fig, _ = s46.tradeoff_dashboard(pd_computed_torque, ARM)
-    monkeypatch.setattr(s46, "MAX_STEPS", 3000)           # force dt = 1 ms
+def test_tradeoff_dashboard_says_step_too_large():
+    coarse = lambda kp, kv: rk4_step_size(kp, kv, max_steps=3000)     # dt = 1 ms at most
+    update, fig, _ = s46.tradeoff_dashboard(pd_computed_torque, ARM, coarse)
     text = update(Qp=1e4, Qv=1e5, R=1e-3)
     assert "step too large for these gains" in text
     assert "too large" in fig.axes[1].get_title()
@@ -210,7 +177,7 @@ def test_robustness_dashboard_plots_the_runs_of_each_slider_setting():
         text, ms = timed(update, **params)
         print(f"robustness dashboard {params}: {ms:.1f} ms")
         w = defaults | params
-        plant = s46.mismatched_plant(w["payload"], w["friction"])
+        plant = setups.mismatched_arm(w["payload"], w["friction"])
         kp_lq, kv_lq = lq_gains(w["Qp"], w["Qv"], 1.0)
         for j, (kp, kv) in enumerate(((w["kp_hand"], w["kv_hand"]), (kp_lq, kv_lq))):
             if w["law"] == "PD-gravity":
@@ -236,7 +203,7 @@ def right_riccati(qp, qv, r):
 
 
 def test_check_4_6_1(capsys):
-    assert not ctlib.exercises.check_4_6_1(None)
+    assert ctlib.exercises.check_4_6_1(None) is None
     out = capsys.readouterr().out
     assert "not done yet" in out and out.count("\n") == 1
     assert ctlib.exercises.check_4_6_1(right_riccati)
@@ -254,7 +221,7 @@ def test_check_4_6_1(capsys):
 
 
 def test_check_4_6_2a(capsys):
-    assert not ctlib.exercises.check_4_6_2a(None)
+    assert ctlib.exercises.check_4_6_2a(None) is None
     out = capsys.readouterr().out
     assert "not done yet" in out and out.count("\n") == 1
     assert ctlib.exercises.check_4_6_2a((625.0**2, 1250.0, 1.0))
@@ -274,7 +241,7 @@ SOLUTION_B = ([4.5e5, 1e5], [1350.0, 650.0], 1.0)
 
 
 def test_check_4_6_2b_accepts_per_joint_weights(capsys):
-    assert not ctlib.exercises.check_4_6_2b(None)
+    assert ctlib.exercises.check_4_6_2b(None) is None
     out = capsys.readouterr().out
     assert "not done yet" in out and out.count("\n") == 1
     assert ctlib.exercises.check_4_6_2b(SOLUTION_B, law=pd_gravity)

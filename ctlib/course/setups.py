@@ -83,7 +83,46 @@ EXAMPLES_44 = {"4.4-1": _example_441}
 EXAMPLES_45 = {}
 
 # ===================================================================== 4.6 and 4.7
-EXAMPLES_46_47 = {}
+def mismatched_arm(payload=1.0, friction=0.1):
+    """The real arm of Problem 4.6-2: m2 = 1 + payload (kg), viscous and Coulomb friction
+    ``friction`` (N m s/rad, N m) on both joints; the controllers believe :func:`planar_arm`."""
+    f = float(friction)
+    return planar_arm().with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
+
+
+@functools.lru_cache(maxsize=None)
+def three_link_arm():
+    """The three-link planar arm of Section 4.7 (a = 1, 1, 0.5 m, 1 kg point masses), y = (x, y, phi)."""
+    return arms.three_link_planar()
+
+
+def circle_421(radius=0.5, center=(2.0, 1.0)):
+    """The Example 4.2-1 circle x = 2 + r cos t, y = 1 + r sin t (m), period 2 pi s (Figure 4.2.2)."""
+    return paths.circle(center, radius, 2 * math.pi)
+
+
+def _problem_462():
+    return Setup(arm=planar_arm(), reference=sinusoid_441(), x0=np.zeros(4), gains=(100.0, 6.0),
+                 t_final=4.0, dt=1e-3, extra={"plant": mismatched_arm(), "after": 2.0})
+
+
+def _section_47():
+    """a1 = a2 = 2 m so the circle (reach up to 2.74 m) lies inside the workspace; the hand
+    starts at rest 0.2 m below the circle's start point (2.5, 1) m, elbow down."""
+    from ..kinematics import two_link_ik
+    return Setup(arm=planar_arm(2.0, 2.0), reference=circle_421(),
+                 x0=np.r_[two_link_ik(2.5, 0.8, 2.0, 2.0), 0.0, 0.0], gains=(100.0, 20.0),
+                 t_final=2 * math.pi, dt=0.005)
+
+
+def _problem_473():
+    """Example 4.4-3 with y_d = h(q_d) given in workspace coordinates."""
+    from ..cartesian import cartesian_image
+    return Setup(arm=planar_arm(), reference=cartesian_image(planar_arm(), sinusoid_441()),
+                 x0=np.zeros(4), gains=(), t_final=4.0, dt=1e-3)
+
+
+EXAMPLES_46_47 = {"4.6-2": _problem_462, "4.7": _section_47, "4.7-3": _problem_473}
 
 # ===================================================================== all
 EXAMPLES = {**EXAMPLES_42_43, **EXAMPLES_44, **EXAMPLES_45, **EXAMPLES_46_47}
