@@ -141,8 +141,8 @@ def robustness_dashboard(laws):
     for ax in (ax_e, ax_t):
         ax.plot([], [], lw=1.3, label="hand-picked gains")
         ax.plot([], [], lw=1.3, label="LQ gains")
-    style(ax_e, None, "|e(t)| (rad)")
-    style(ax_t, "time t (s)", "|τ(t)| (N m)")
+    style(ax_e, None, "|e(t)| (rad)", legend="upper left")        # the runs end high on the right
+    style(ax_t, "time t (s)", "|τ(t)| (N m)", legend="upper left")
     setup = example("4.6-2")
     after = setup.extra["after"]
 

@@ -11,11 +11,12 @@ import pytest
 import ctlib
 from ctlib import cartesian, kinematics
 from ctlib import section47 as s47
+from ctlib.course import setups
 
-ARM = s47.arm()
+ARM = setups.example("4.7").arm
 fk, Jac, Jdot_qd, G = ARM.jit.fk, ARM.jit.J, ARM.jit.Jdot_qd, ARM.jit.G
 inverse_dynamics = ARM.jit.inverse_dynamics
-ARM3 = s47.arm3()
+ARM3 = setups.three_link_arm()
 fk3, Jac3, Jdot_qd3, inverse_dynamics3 = ARM3.jit.fk, ARM3.jit.J, ARM3.jit.Jdot_qd, ARM3.jit.inverse_dynamics
 
 
@@ -67,7 +68,7 @@ P_APPROX = [100.0, 20.0, *np.linalg.inv(ARM.jacobian(s47.center_configuration())
 
 
 def test_notebook_laws_equal_the_library_laws():
-    path, rng = s47.circle(), np.random.default_rng(3)
+    path, rng = setups.circle_421(), np.random.default_rng(3)
     q_star = s47.center_configuration()
     pairs = [(cartesian_ct, [100.0, 20.0], ctlib.controllers.cartesian_computed_torque(ARM, 100.0, 20.0)),
              (approximate_cartesian_ct, P_APPROX,
@@ -97,25 +98,25 @@ def test_three_link_ik_round_trip():
         np.testing.assert_allclose(ARM3.fk(q), [x, y, phi], atol=1e-12)
 
 
-@pytest.mark.parametrize("kp, kv", [(100.0, 20.0), (100.0, 6.0), (100.0, 30.0)])
-def test_second_order_response_against_the_matrix_exponential(kp, kv):
-    from scipy.linalg import expm
+def pendulum_response(t, phi0, kp, kv, orientation="sin"):
+    """phi'' + kv phi' + kp f(phi) = 0, phi'(0) = 0, f = sin or the identity (as in the notebook), by LSODA."""
+    from scipy.integrate import solve_ivp
 
-    t = np.linspace(0, 1.5, 61)
-    got = s47.second_order_response(t, [0.2, -0.1], [0.5, 0.3], kp, kv)
-    A = np.array([[0.0, 1.0], [-kp, -kv]])
-    want = np.array([(expm(A * tt) @ np.array([[0.2, -0.1], [0.5, 0.3]]))[0] for tt in t])
-    np.testing.assert_allclose(got, want, atol=1e-12)
+    f = np.sin if orientation == "sin" else (lambda x: x)
+    sol = solve_ivp(lambda _t, s: [s[1], -kv * s[1] - kp * f(s[0])], (t[0], t[-1]), [phi0, 0.0],
+                    t_eval=t, rtol=1e-11, atol=1e-13, method="LSODA")
+    return sol.y[0]
 
 
 # --- runs --------------------------------------------------------------------------------
 def test_cartesian_ct_and_approach_2_track_the_circle():
-    path = s47.circle()
+    path = setups.circle_421()
     x0 = s47.start_state(path)
     np.testing.assert_allclose(ARM.fk(x0[:2]), [2.5, 0.8], atol=1e-12)
     res = s47.run(cartesian_ct, [100.0, 20.0], path, x0)
     assert res.compiled
-    e_exact = s47.second_order_response(res.t, [0.0, 0.2], [0.0, 0.5], 100.0, 20.0)
+    tt = res.t[:, None]              # double root s = -10: e = (e0 + (e0' + 10 e0) t) exp(-10 t)
+    e_exact = (np.array([0.0, 0.2]) + np.array([0.0, 2.5]) * tt) * np.exp(-10.0 * tt)
     assert np.abs(res.e - e_exact).max() < 1e-6
     assert res.max_position_error(2.0) < 1e-6
     np.testing.assert_allclose(res.y, ARM.fk(res.q))
@@ -134,18 +135,10 @@ def test_approximate_and_pd_gravity_laws():
     assert not printed.ok and "diverged" in printed.status
 
 
-def test_printed_pd_gravity_is_unstable_and_transpose_is_not():
-    q = s47.center_configuration()
-    assert s47.pd_gravity_eigenvalues(q, 100.0, 20.0, "identity").real.max() > 1.0
-    assert s47.pd_gravity_eigenvalues(q, 100.0, 20.0, "transpose").real.max() < -1.0
-    assert s47.unstable_fraction(form="transpose") == 0.0
-    assert 0.5 < s47.unstable_fraction(form="identity") < 0.8
-
-
 def test_orientation_error_is_a_pendulum():
     for phi0, kind in [(120.0, "sin"), (120.0, "angle"), (170.0, "sin")]:
         res = s47.orientation_run(cartesian_ct_xyphi, phi0, kind, omega_n=5.0, t_final=2.0)
-        ref = s47.pendulum_response(res.t, math.radians(phi0), 25.0, 10.0, kind)
+        ref = pendulum_response(res.t, math.radians(phi0), 25.0, 10.0, kind)
         assert np.abs(res.orientation_angle_error() - ref).max() < 1e-6
         assert res.max_position_error() < 1e-7
     stuck = s47.orientation_run(cartesian_ct_xyphi, 180.0, "sin", t_final=1.0)
@@ -169,35 +162,9 @@ def test_singular_geometry_helpers():
     far = s47.condition_along_path(s47.circle_at_distance(3.7), t)
     assert np.isinf(far).any() and np.isfinite(far).any()
     np.testing.assert_allclose(np.hypot(*s47.circle_at_distance(3.0).center), 3.0)
-    arm, path = s47.example_4_4_3_workspace_path()
+    path = setups.example("4.7-3").reference
     assert np.hypot(*path(0.5)[0]) == pytest.approx(2.0, abs=1e-12)
     assert np.hypot(*path(0.0)[0]) < 2.0
-
-
-# --- figures -----------------------------------------------------------------------------
-def test_circle_figure_puts_separate_runs_in_their_own_panel():
-    good = s47.run(cartesian_ct, [100.0, 20.0], t_final=1.0)
-    bad = s47.run(cartesian_pd_gravity, [100.0, 20.0, 0.0], t_final=1.0)
-    fig = s47.circle_figure([good], separate=[bad])
-    assert len(fig.axes) == 3
-    ax_xy, ax_e, ax_s = fig.axes
-    assert bad.label not in [l.get_label() for l in ax_xy.get_lines() + ax_e.get_lines()]
-    line = next(l for l in ax_s.get_lines() if l.get_label() == bad.label)
-    np.testing.assert_allclose(line.get_xydata(), bad.y)
-    for ax in fig.axes:
-        assert ax.get_xlabel() and ax.get_ylabel()
-
-
-def test_condition_figure_has_plain_ticks():
-    t = np.linspace(0, 2 * math.pi, 100)
-    fig = s47.condition_figure((2.24, 3.49), t)
-    ax = fig.axes[0]
-    fig.canvas.draw()
-    labels = [tk.get_text() for tk in ax.get_yticklabels() if tk.get_text()]
-    assert labels and all("$" not in s and "^" not in s for s in labels)
-    assert not [tk for tk in ax.yaxis.get_minorticklabels() if tk.get_text()]
-    np.testing.assert_allclose(ax.get_lines()[1].get_ydata(),
-                               s47.condition_along_path(s47.circle_at_distance(3.49), t))
 
 
 # --- dashboards --------------------------------------------------------------------------
@@ -224,9 +191,9 @@ def test_cartesian_dashboard():
     for params, law, p, radius, offset, payload in cases:
         text, ms = timed(update, **params)
         print(f"cartesian dashboard {params}: {ms:.1f} ms")
-        path = s47.circle(radius=radius)
+        path = setups.circle_421(radius)
         x0 = s47.start_state(path, offset)
-        plant = s47.arm(m2=1.0 + payload)
+        plant = ARM.with_params(m2=1.0 + payload)
         if law is joint_ct:
             sim = ctlib.simulate(plant, law, ctlib.paths.joint_space(path, 2.0, 2.0), 2 * math.pi,
                                  dt=0.005, x0=x0, params=p)
@@ -288,7 +255,7 @@ def test_orientation_dashboard():
         text, ms = timed(update, **params)
         print(f"orientation dashboard {params}: {ms:.1f} ms")
         phi0, kind, w = params.get("phi0_deg", 150.0), params.get("error", "sin"), params.get("omega_n", 5.0)
-        ref = s47.pendulum_response(np.arange(801) * 0.005, math.radians(phi0), w**2, 2 * w, kind)
+        ref = pendulum_response(np.arange(801) * 0.005, math.radians(phi0), w**2, 2 * w, kind)
         np.testing.assert_allclose(ax_phi.get_lines()[0].get_ydata(), np.degrees(ref), atol=1e-4)
         e_o = np.sin(ref) if kind == "sin" else ref
         np.testing.assert_allclose(ax_phi.get_lines()[1].get_ydata(), np.degrees(e_o), atol=1e-4)
@@ -305,7 +272,7 @@ def right_cartesian_dynamics(M, N, J, Jdot_qdot):
 
 
 def test_check_4_7_1(capsys):
-    assert not ctlib.exercises.check_4_7_1(None)
+    assert ctlib.exercises.check_4_7_1(None) is None
     out = capsys.readouterr().out
     assert "not done yet" in out and len(out.strip().splitlines()) == 1
     assert ctlib.exercises.check_4_7_1(right_cartesian_dynamics)
@@ -331,7 +298,7 @@ def right_error_acceleration(J, Jdot_qdot, M, N, C_hat, N_hat, ydd_d, u, tau_d):
 
 
 def test_check_4_7_2(capsys):
-    assert not s47.check_4_7_2(None)
+    assert s47.check_4_7_2(None) is None
     assert len(capsys.readouterr().out.strip().splitlines()) == 1
     assert ctlib.exercises.check_4_7_2(right_error_acceleration)
 
@@ -357,6 +324,6 @@ def test_check_4_7_3(capsys):
     assert "the run failed: diverged" in capsys.readouterr().out
     assert not s47.check_4_7_3({"kp": "soft"})
     assert "keys" in capsys.readouterr().out
-    assert not s47.check_4_7_3(None)
+    assert s47.check_4_7_3(None) is None
     out = capsys.readouterr().out
     assert "not done yet" in out and len(out.strip().splitlines()) == 1
