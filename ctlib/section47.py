@@ -40,7 +40,8 @@ T_CIRCLE = 2 * math.pi           # s, one period of the circle
 
 
 def start_state(path, offset=0.2, elbow="down"):
-    """The two-link arm at rest, hand ``offset`` m below the path's start (pulled back to 99.9 % of the reach)."""
+    """x0 = [q, 0]: the two-link arm at rest with its hand ``offset`` m below the path's start
+    (a start out of reach is pulled back to 99.9 % of the reach)."""
     p = np.asarray(path(0.0)[0], float)[:2] - np.array([0.0, offset])
     r, reach = np.hypot(*p), sum(ARM_LENGTHS)
     p = p * (0.999 * reach / r) if r > 0.999 * reach else p
@@ -339,7 +340,8 @@ def _fails(c, function, *args):
 
 @register("4.7-1")
 def check_4_7_1(cartesian_dynamics, show=True):
-    """Problem 4.7-1: ``cartesian_dynamics(M, N, J, Jdot_qdot) -> (M_y, N_y)``, F = M_y y'' + N_y, tau = J^T F.
+    """Problem 4.7-1: ``cartesian_dynamics(M, N, J, Jdot_qdot) -> (M_y, N_y)``, the arm's
+    dynamics in Cartesian space F = M_y y'' + N_y with tau = J^T F.
 
     Compared at random states with the Cartesian dynamics of Section 3.5, and the
     Cartesian CT built on them, J^T (M_y (y''_d + v) + N_y), with (4.7.10).
