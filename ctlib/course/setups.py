@@ -80,7 +80,13 @@ def _example_441():
 EXAMPLES_44 = {"4.4-1": _example_441}
 
 # ===================================================================== 4.5
-EXAMPLES_45 = {}
+def _example_451():
+    """Example 4.5-1: Example 4.4-1 under digital control, T_R = 5 ms; extra["periods"] = the T of 4.5-1a."""
+    return Setup(arm=planar_arm(), reference=sinusoid_441(), x0=np.zeros(4), gains=(100.0, 20.0),
+                 t_final=10.0, dt=0.005, extra={"periods": (0.005, 0.02, 0.05, 0.1), "nu": 0.1})
+
+
+EXAMPLES_45 = {"4.5-1": _example_451}
 
 # ===================================================================== 4.6 and 4.7
 EXAMPLES_46_47 = {}
