@@ -2,8 +2,8 @@
 """Tests for :mod:`ctlib.section45`.
 
 Numbers are checked against something computed another way: closed forms
-(the sampled PD boundary 1/omega_n, the BLT frequency warping, the area of
-the mapped torque box), the library's own laws against the laws the
+(the sampled PD boundary 1/omega_n, the BLT frequency warping, the mapped
+torque box), python-control, the library's own laws against the laws the
 notebook writes (read from the notebook and run here), the arm's forward
 dynamics, or a signal built by hand.  The dashboards are called directly
 (as a slider move would) with every control off its default, and their
@@ -21,13 +21,14 @@ import pytest
 import ctlib
 from ctlib import controllers, digital
 from ctlib import section45 as s45
+from ctlib.course import setups
 from ctlib.course.dashboards import Dashboard
 from ctlib.simulate import SimulationResult
 
 
 @pytest.fixture(scope="module")
 def arm():
-    return s45.book_arm()
+    return setups.planar_arm()
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +37,8 @@ def study():
 
 
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "4.5-digital-control.ipynb"
-NOTEBOOK_DEFINES = ("def digital_ct", "def position_only_ct", "def pi_antiwindup", "def pid_ct_windup")
+NOTEBOOK_DEFINES = ("def digital_ct", "def position_only_ct", "def pi_antiwindup", "def pid_ct_windup",
+                    "def qdot_variant_error")
 
 
 @pytest.fixture(scope="module")
@@ -44,9 +46,10 @@ def nb():
     """The notebook's laws and runners, executed from its cells (what a student runs)."""
     import sympy as sp
 
-    arm = s45.book_arm()
+    arm = setups.planar_arm()
     ns = {"np": np, "math": math, "sp": sp, "ctlib": ctlib, "controllers": controllers, "s45": s45,
-          "dg": digital, "arm": arm, "ref": s45.book_reference(), "M": arm.jit.M, "N": arm.jit.N,
+          "setups": setups, "dg": digital, "arm": arm, "ref": setups.sinusoid_441(), "kp": 100.0, "kv": 20.0,
+          "M": arm.jit.M, "N": arm.jit.N,
           "G": arm.jit.G, "inverse_dynamics": arm.jit.inverse_dynamics}
     cells = [c.source for c in nbformat.read(NOTEBOOK, 4).cells if c.cell_type == "code"]
     for start in NOTEBOOK_DEFINES:
@@ -85,9 +88,12 @@ def test_default_step_divides_the_period(Ts):
         s45.default_step(0.0)
 
 
-def test_book_reference_is_example_441():
+def test_example_451_is_example_441_sampled():
+    ex = setups.example("4.5-1")
+    assert ex.arm is setups.planar_arm() and ex.gains == (100.0, 20.0) and ex.dt == 0.005
+    assert setups.sinusoid_441(period=1.0) is setups.sinusoid_441(period=1.0)
     t = np.linspace(0, 3, 7)
-    q, qd, qdd = s45.book_reference()(t)
+    q, qd, qdd = ex.reference(t)
     np.testing.assert_allclose(q[:, 0], 0.1 * np.sin(np.pi * t), atol=1e-12)
     np.testing.assert_allclose(q[:, 1], 0.1 * np.cos(np.pi * t), atol=1e-12)
     np.testing.assert_allclose(qdd, -np.pi ** 2 * q, atol=1e-12)
@@ -168,56 +174,36 @@ def test_multirate_inner_loop_costs_accuracy_monotonically():
     assert errs[0] < errs[1] < errs[2] < 0.01
 
 
-def test_plot_sample_period_study_draws_every_run(study):
-    axes = s45.plot_sample_period_study(study)
-    assert axes.shape == (4, 2)
-    e_line = axes[3, 0].get_lines()[1]
-    np.testing.assert_array_equal(e_line.get_ydata(), study[0.1].e[:, 1])
-    assert "N m" in axes[0, 1].get_ylabel() and "rad" in axes[0, 0].get_ylabel()
-
-
 # ---------------------------------------------------------------------------
 # Stability map
 # ---------------------------------------------------------------------------
+def worst_errors(Ts, omega_n, t_final=10.0):
+    """The stability map of the notebook, computed here with the library's law: worst |e| over
+    the second half of each run, inf where the run diverged."""
+    return np.array([[r.max_error(t_final / 2) if r.ok else np.inf
+                      for r in (s45.run_digital_ct(T, omega_n=w, t_final=t_final, dt=s45.default_step(T))
+                                for w in omega_n)] for T in Ts])
+
+
 def test_stability_map_matches_one_over_omega_n():
     Ts = np.array([0.02, 0.05, 0.2])
     w = np.array([2.0, 10.0, 40.0])          # boundaries 500, 100, 25 ms
-    smap = s45.stability_map(None, Ts, w, t_final=6.0)
-    print(f"3 x 3 map: {smap.seconds:.3f} s")
-    np.testing.assert_allclose(smap.boundary(), 1 / w)
-    expected_diverged = Ts[:, None] > 1 / w[None, :]
-    np.testing.assert_array_equal(smap.diverged, expected_diverged)
-    assert np.all(np.isfinite(smap.worst[~expected_diverged]))
-    assert np.all(np.isposinf(smap.worst[expected_diverged]))      # marked, not a truncated max
-    assert s45.boundary_agreement(smap) == (9, 9)
+    np.testing.assert_allclose([digital.largest_stable_period(x * x, 2 * x) for x in w], 1 / w)
+    worst = worst_errors(Ts, w, t_final=6.0)
+    np.testing.assert_array_equal(np.isinf(worst), Ts[:, None] > 1 / w[None, :])
 
 
-def test_full_stability_map_time_and_agreement():
-    smap = s45.stability_map()
-    print(f"20 x 20 map ({smap.worst.size} runs of {smap.t_final:g} s): {smap.seconds:.2f} s")
-    assert smap.worst.shape == (20, 20)
-    agree, total = s45.boundary_agreement(smap)
-    assert agree == total > 300
-
-
-def test_boundary_agreement_counts_disagreements():
-    Ts = np.array([0.05, 0.15])
-    w = np.array([10.0])                      # boundary 100 ms
-    worst = np.array([[1e-3], [1e-3]])        # the slow one should have diverged
-    smap = s45.StabilityMap(Ts, w, worst, 0.0, 10.0)
-    assert s45.boundary_agreement(smap) == (1, 2)
-    smap.worst[1, 0] = np.inf
-    assert s45.boundary_agreement(smap) == (2, 2)
-
-
-def test_plot_stability_map_marks_diverged_cells():
-    smap = s45.StabilityMap(np.array([0.02, 0.2]), np.array([2.0, 40.0]),
-                            np.array([[1e-3, 1e-5], [1e-2, np.inf]]), 0.0, 10.0)
-    fig, (ax,) = ctlib.course.figures.new_figure(1, 1)
-    mesh = s45.plot_stability_map(smap, ax, fig)
-    assert mesh.get_array().mask.sum() == 1
-    boundary = ax.get_lines()[0]
-    np.testing.assert_allclose(boundary.get_ydata(), 1000 / boundary.get_xdata())
+def test_full_stability_map_agrees_with_the_linear_boundary():
+    """The notebook's 20 x 20 claim (under nbval it runs 10 x 10): every cell more than 5 % from
+    T = 1/omega_n behaves as the linearised loop predicts."""
+    Ts, w = np.geomspace(0.005, 0.2, 20), np.geomspace(2.0, 80.0, 20)
+    start = time.perf_counter()
+    diverged = np.isinf(worst_errors(Ts, w))
+    print(f"20 x 20 map: {time.perf_counter() - start:.2f} s")
+    ratio = Ts[:, None] * w[None, :]
+    below, above = ratio < 0.95, ratio > 1.05
+    assert below.sum() + above.sum() > 300
+    assert not diverged[below].any() and diverged[above].all()
 
 
 # ---------------------------------------------------------------------------
@@ -266,28 +252,26 @@ def test_velocity_filter_gain_and_lag_match_the_frequency_response():
     assert -np.angle(H / (1j * w)) / w == pytest.approx(T_v * (1 + nu_v) / (2 * (1 - nu_v)), rel=1e-3)
 
 
-def test_plot_ramp_estimates_settle_at_the_dc_gains():
-    fig, (ax,) = ctlib.course.figures.new_figure(1, 1)
-    s45.plot_ramp_estimates(ax, nu=0.5, slope=0.5, n=60)
-    printed, unit = ax.get_lines()[1].get_ydata(), ax.get_lines()[2].get_ydata()
-    assert printed[-1] == pytest.approx(1.0, rel=1e-6) and unit[-1] == pytest.approx(0.5, rel=1e-6)
-
-
 # ---------------------------------------------------------------------------
 # Example 4.5-1b
 # ---------------------------------------------------------------------------
 @pytest.mark.parametrize("x0", [None, [0.3, -0.2, 0.0, 0.0]])
-def test_uninitialised_first_torque_equals_the_simulator(x0):
+def test_uninitialised_first_torque_equals_the_simulator(arm, x0):
+    """The notebook's kick: memories at zero give v_0 = q_0/T, ev_0 = e_0/T at k = 0."""
     vf = controllers.VelocityFilter(nu=0.1, initialise=False)
     res = s45.run_digital_ct(0.005, velocity_filter=vf, t_final=0.1, x0=x0)
-    np.testing.assert_allclose(res.tau[0], s45.uninitialised_first_torque(0.005, x0=x0), rtol=1e-9)
+    q0 = np.zeros(2) if x0 is None else np.array(x0[:2])
+    q_d, _, qdd_d = (np.ravel(a) for a in setups.sinusoid_441()(0.0))
+    e0 = q_d - q0
+    kick = arm.M(q0) @ (qdd_d + 100 * e0 + 20 * e0 / 0.005) + arm.N(q0, q0 / 0.005)
+    np.testing.assert_allclose(res.tau[0], kick, rtol=1e-9)
 
 
 @pytest.mark.parametrize("Ts, unit_gain", [(0.005, False), (0.005, True), (0.02, False)])
-def test_qdot_variant_error_formula_matches_simulation(Ts, unit_gain):
+def test_qdot_variant_error_formula_matches_simulation(nb, Ts, unit_gain):
     vf = controllers.VelocityFilter(nu=0.1, error_filter=False, unit_gain=unit_gain)
     res = s45.run_digital_ct(Ts, velocity_filter=vf, dt=0.005)
-    assert res.max_error(5.0) == pytest.approx(s45.qdot_variant_error(Ts, unit_gain=unit_gain), rel=0.05)
+    assert res.max_error(5.0) == pytest.approx(nb["qdot_variant_error"](Ts, unit_gain=unit_gain), rel=0.05)
 
 
 def test_two_filters_beat_the_variant():
@@ -296,29 +280,32 @@ def test_two_filters_beat_the_variant():
     assert variant.max_error(5.0) > 20 * book.max_error(5.0)
 
 
-def test_plot_position_only_overlays_part_a(study):
-    part_b = {0.005: s45.run_digital_ct(0.005, velocity_filter=controllers.VelocityFilter(0.1))}
-    fig, axes = ctlib.course.figures.new_figure(1, 1)
-    s45.plot_position_only(part_b, study, axes)
-    lines = axes[0].get_lines()
-    assert len(lines) == 3
-    np.testing.assert_array_equal(lines[2].get_ydata(), study[0.005].e[:, 1])
-
-
 # ---------------------------------------------------------------------------
 # Digital PID
 # ---------------------------------------------------------------------------
 @pytest.mark.parametrize("T, N", [(0.001, 10.0), (0.01, 10.0), (0.05, 3.0), (0.1, 20.0)])
-def test_tustin_comparison_agrees(T, N):
-    cmp = s45.tustin_comparison(100.0, 0.2, 0.2, N, T)
-    assert cmp["max_difference"] < 1e-9
-    num, den = cmp["ours"]
-    assert den[0] == 1.0 and len(num) == len(den) == 3
+def test_tustin_agrees_with_python_control(T, N):
+    import control
+
+    def monic(tf):
+        num, den = (np.atleast_1d(np.squeeze(x)).astype(float) for x in (tf.num[0][0], tf.den[0][0]))
+        return num / den[0], den / den[0]
+
+    ours = monic(digital.pid_discrete(100.0, 0.2, 0.2, N, T))
+    theirs = monic(control.sample_system(digital.pid_continuous(100.0, 0.2, 0.2, N), T, method="tustin"))
+    assert len(ours[0]) == len(ours[1]) == 3
+    for a, b in zip(ours, theirs):
+        np.testing.assert_allclose(a, b, atol=1e-9)
 
 
 def test_difference_equations_equal_the_transfer_function():
+    import control
+
     e = np.random.default_rng(7).standard_normal(300)
-    y_diff, y_tf = s45.pid_difference_vs_transfer(**s45.OUTER_PID, T=0.01, e=e)
+    pid = digital.DigitalPID(**s45.OUTER_PID, T=0.01)
+    y_diff = np.array([float(pid.update(x)) for x in e])
+    y_tf = np.ravel(control.forced_response(digital.pid_discrete(**s45.OUTER_PID, T=0.01),
+                                            np.arange(e.size) * 0.01, e).outputs)
     np.testing.assert_allclose(y_diff, y_tf, rtol=1e-9, atol=1e-9 * np.abs(y_tf).max())
 
 
@@ -356,9 +343,6 @@ def test_example_452_cases(nb):
     assert cases["limit, α = 0.9"].overshoot() == 0.0
     assert cases["limit, α = 0"].settling_time() > cases["limit, α = 0.9"].settling_time()
     assert all(np.abs(r.u).max() <= 1.5 + 1e-12 for label, r in cases.items() if "limit," in label)
-    fig, axes = ctlib.course.figures.new_figure(2, 1)
-    s45.plot_example_452(cases, axes)
-    assert len(axes[0].get_lines()) == 5          # four cases and the command
 
 
 # ---------------------------------------------------------------------------
@@ -366,6 +350,11 @@ def test_example_452_cases(nb):
 # ---------------------------------------------------------------------------
 def random_state(rng):
     return rng.uniform(-1.5, 1.5, 2), rng.uniform(-2, 2, 2), rng.uniform(-5, 5, 2)
+
+
+def realised(model, q, qd, qdd_d, tau):
+    """The outer-loop signal a torque realises, v = M^-1 (tau - N) - qdd_d (the notebook's v-bar)."""
+    return np.linalg.solve(model.M(q), tau - model.N(q, qd)) - qdd_d
 
 
 def right_box(model, q, qd, qdd_d, tau_max):
@@ -383,9 +372,9 @@ def test_right_box_contains_every_feasible_v_and_is_tight(arm):
         lim = rng.uniform(10, 60, 2)
         low, high = right_box(arm, q, qd, qdd, lim)
         taus = rng.uniform(-1, 1, (200, 2)) * lim
-        vs = np.array([s45.realised_outer_loop(arm, q, qd, qdd, t) for t in taus])
+        vs = np.array([realised(arm, q, qd, qdd, t) for t in taus])
         assert np.all(vs >= low - 1e-9) and np.all(vs <= high + 1e-9)
-        corners = np.array([s45.realised_outer_loop(arm, q, qd, qdd, sg * lim)
+        corners = np.array([realised(arm, q, qd, qdd, sg * lim)
                             for sg in ([1, 1], [1, -1], [-1, -1], [-1, 1])])
         np.testing.assert_allclose(corners.min(axis=0), low, atol=1e-9)   # touches each face
         np.testing.assert_allclose(corners.max(axis=0), high, atol=1e-9)
@@ -396,15 +385,15 @@ def test_realised_outer_loop_inverts_computed_torque(arm):
     q, qd, qdd = random_state(rng)
     v = rng.uniform(-50, 50, 2)
     tau = arm.M(q) @ (qdd + v) + arm.N(q, qd)
-    np.testing.assert_allclose(s45.realised_outer_loop(arm, q, qd, qdd, tau), v, atol=1e-10)
+    np.testing.assert_allclose(realised(arm, q, qd, qdd, tau), v, atol=1e-10)
 
 
 @pytest.mark.parametrize("scheme, anti_windup", [("none", False), ("conditional", True)])
 def test_notebook_windup_law_is_the_library_pid(nb, scheme, anti_windup):
     p = s45.ROBOT_WINDUP
     mine = nb["run_windup"](scheme, t_final=0.6)
-    ctl = controllers.digital_computed_torque(s45.book_arm(), p["kp"], p["kv"], ki=p["ki"], anti_windup=anti_windup)
-    lib = ctlib.simulate(s45.book_arm(), ctl, s45.book_reference(), 0.6, dt=p["Ts"], Ts=p["Ts"],
+    ctl = controllers.digital_computed_torque(setups.planar_arm(), p["kp"], p["kv"], ki=p["ki"], anti_windup=anti_windup)
+    lib = ctlib.simulate(setups.planar_arm(), ctl, setups.sinusoid_441(), 0.6, dt=p["Ts"], Ts=p["Ts"],
                          tau_max=p["tau_max"])
     np.testing.assert_allclose(mine.q, lib.q, atol=1e-9)
     np.testing.assert_allclose(mine.tau, lib.tau, atol=1e-7)
@@ -438,17 +427,18 @@ def test_settling_time_on_a_built_signal():
     assert math.isinf(s45.settling_time(fake_result(t, np.full(t.size, 0.1), None, 0.01)))
 
 
-def test_plot_outer_loop_set_realised_point_is_feasible(arm):
-    fig, (ax,) = ctlib.course.figures.new_figure(1, 1)
+def test_saturated_torque_realises_a_feasible_v_at_the_first_sample(arm):
+    """The notebook's figure: the wanted v is inside the box but needs more than 35 N m; sat(tau)
+    realises a v on the parallelogram's edge."""
     q = qd = np.zeros(2)
     qdd = np.array([0.0, -np.pi ** 2 * 0.1])
-    v_real = s45.plot_outer_loop_set(ax, arm, q, qd, qdd, 35.0, np.array([31.0, 250.0]), right_box)
+    v_wanted = np.array([2500 * 0.0 + 100 * 0.1 * np.pi, 2500 * 0.1])
+    low, high = right_box(arm, q, qd, qdd, 35.0)
+    tau_wanted = arm.M(q) @ (qdd + v_wanted) + arm.N(q, qd)
+    assert np.all((low <= v_wanted) & (v_wanted <= high)) and np.abs(tau_wanted).max() > 35.0
+    v_real = realised(arm, q, qd, qdd, np.clip(tau_wanted, -35.0, 35.0))
     tau = arm.M(q) @ (qdd + v_real) + arm.N(q, qd)
     assert np.all(np.abs(tau) <= 35.0 + 1e-9) and np.isclose(np.abs(tau).max(), 35.0)
-    corners = ax.patches[0].get_xy()                    # the parallelogram: each corner at the limits
-    for v in corners[:4]:
-        tau_c = arm.M(q) @ (qdd + v) + arm.N(q, qd)
-        np.testing.assert_allclose(np.abs(tau_c), 35.0, rtol=1e-9)
 
 
 # ---------------------------------------------------------------------------
@@ -603,8 +593,8 @@ def test_robot_windup_dashboard(nb):
         direct = nb["run_windup"](scheme, ki=30000.0, tau_max=50.0, t_final=2.0)
         np.testing.assert_array_equal(fig.axes[0].get_lines()[i].get_ydata(), direct.e[:, 0])
         np.testing.assert_array_equal(fig.axes[2].get_lines()[i].get_ydata(), direct.tau[:, 0])
-    lib = ctlib.simulate(s45.book_arm(), controllers.digital_computed_torque(
-        s45.book_arm(), 2500.0, 100.0, ki=30000.0, anti_windup=True), s45.book_reference(), 2.0,
+    lib = ctlib.simulate(setups.planar_arm(), controllers.digital_computed_torque(
+        setups.planar_arm(), 2500.0, 100.0, ki=30000.0, anti_windup=True), setups.sinusoid_441(), 2.0,
         dt=0.005, Ts=0.005, tau_max=50.0)
     np.testing.assert_allclose(fig.axes[1].get_lines()[2].get_ydata(), lib.e[:, 1], atol=1e-9)
     text = timed(update, ki=0.0, tau_max=100.0)
@@ -627,14 +617,14 @@ def test_checks_are_found_by_ctlib_exercises():
 
 @pytest.mark.parametrize("check", [s45.check_4_5_1, s45.check_4_5_2, s45.check_4_5_3, s45.check_4_5_4])
 def test_placeholders_are_not_done(check, capsys):
-    assert check() is False
+    assert check() is None
     out = capsys.readouterr().out
     assert "not done yet" in out and out.count("\n") == 1          # one line
 
 
 def problem_451_answers(arm, period=1.0):
     p = s45.PROBLEM_4_5_1
-    ref = s45.book_reference(period=period)
+    ref = setups.sinusoid_441(period=period)
 
     def run(vf):
         ctl = controllers.digital_computed_torque(arm, 100.0, 20.0, velocity_filter=vf)
@@ -657,11 +647,11 @@ def test_check_4_5_1(arm, capsys):
     assert "does not match the forward kinematics" in out and "not the peak torque" in out
     assert "not the variant's error" in out
     assert f"{peak:.4g}" not in out and f"{var:.3g}" not in out       # hints, never the values
-    assert not s45.check_4_5_1(res, xy, peak, None)
-    assert "not done yet: replace the placeholder (None) by the error of part (c)" in capsys.readouterr().out
+    assert s45.check_4_5_1(res, xy, peak, None) is None                 # a part left: None, not False
+    assert "not done yet: replace the placeholder None by the error of part (c)" in capsys.readouterr().out
 
 
-G_BOOK = s45.book_arm().jit.G
+G_BOOK = setups.planar_arm().jit.G
 
 
 def pd_gravity_law(t, q, qd, q_d, qd_d, qdd_d, p):
@@ -674,7 +664,9 @@ def pd_no_gravity(t, q, qd, q_d, qd_d, qdd_d, p):
 
 def test_check_4_5_2(capsys):
     right = {10: 0.017, 25: 0.006, 50: 0.003}       # 17 ms works and 18 ms fails, as the issue measured
-    predicted = {w: s45._pd_gravity_prediction(w) for w in (10.0, 25.0, 50.0)}
+    arm = setups.planar_arm()
+    lam = max(np.linalg.eigvalsh(np.linalg.inv(arm.M([0.0, q2]))).max() for q2 in np.linspace(-0.1, 0.1, 21))
+    predicted = {w: digital.largest_stable_period(lam * w * w, lam * 2 * w) for w in (10.0, 25.0, 50.0)}
     assert predicted[10.0] == pytest.approx((3 - np.sqrt(8)) / 10, rel=1e-9)    # 2 mu_min / kv
     assert s45.check_4_5_2(pd_gravity_law, right, predicted)
     capsys.readouterr()
