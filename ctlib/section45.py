@@ -528,11 +528,6 @@ def robot_windup_dashboard(run, t_final=2.0):
 
 # ----------------------------------------------------- exercises (contract: ctlib.course.checks; a
 # problem in parts lists the parts still at their placeholder and returns None until all are answered)
-def _nothing_yet(title, answers, what, show):
-    """Every part still a placeholder: the one "not done yet" line of the contract."""
-    return all(unanswered(a) for a in answers) and not_done(title, *answers, what=what, show=show)
-
-
 def _missing(c, answer, what):
     """One part still a placeholder: a "not done yet" item, and the check will return None."""
     if not unanswered(answer):
@@ -574,8 +569,9 @@ def check_4_5_1(result=None, xy=None, peak_torque_no_init=None, variant_max_erro
     :func:`run_digital_ct` (the library's law, not the notebook's).
     """
     title = "Problem 4.5-1"
-    if _nothing_yet(title, (result, xy, peak_torque_no_init, variant_max_error),
-                    "result_a, xy_a, peak_torque_b and variant_error_c", show):
+    answers = (result, xy, peak_torque_no_init, variant_max_error)
+    if all(map(unanswered, answers)) and not_done(
+            title, *answers, what="result_a, xy_a, peak_torque_b and variant_error_c", show=show):
         return None
     c = Checklist(title)
     p = PROBLEM_4_5_1
@@ -658,7 +654,9 @@ def check_4_5_2(law=None, largest_period=None, predicted=None, show=True):
     and one grid step longer; ``predicted`` (omega_n -> s): the linearised limit.
     """
     title = "Problem 4.5-2"
-    if _nothing_yet(title, (law, largest_period, predicted), "your law, largest_period and predicted", show):
+    answers = (law, largest_period, predicted)
+    if all(map(unanswered, answers)) and not_done(
+            title, *answers, what="your law, largest_period and predicted", show=show):
         return None
     c = Checklist(title)
     p = PROBLEM_4_5_2
@@ -802,8 +800,9 @@ def check_4_5_4(outer_loop_limits=None, inside_box=None, torque_within_limits=No
     (b) ``inside_box``, (c) is its torque ``torque_within_limits`` (35 N m)?
     """
     title = "Problem 4.5-4"
-    if _nothing_yet(title, (outer_loop_limits, inside_box, torque_within_limits),
-                    "outer_loop_limits, inside_box_4 and torque_ok_4", show):
+    answers = (outer_loop_limits, inside_box, torque_within_limits)
+    if all(map(unanswered, answers)) and not_done(
+            title, *answers, what="outer_loop_limits, inside_box_4 and torque_ok_4", show=show):
         return None
     c = Checklist(title)
     arm = planar_arm()
