@@ -531,8 +531,9 @@ def test_position_only_dashboard():
     np.testing.assert_array_equal(fig.axes[0].get_lines()[2].get_ydata(), base.e[:, 1])
     dash = Dashboard(update, fig, **s45.POSITION_ONLY_CONTROLS)
     assert dash.error is None
-    dash._call(velocity_error="bogus")
-    assert isinstance(dash.error, ValueError) and "velocity_error" in dash.text
+    odd = Dashboard(update, fig, **{**s45.POSITION_ONLY_CONTROLS, "velocity_error": ["filter", "bogus"]})
+    odd.refresh(velocity_error="bogus")                # a wrong option: a message, not a traceback
+    assert isinstance(odd.error, ValueError) and "velocity_error" in odd.text
 
 
 def test_bode_dashboard():
@@ -599,8 +600,8 @@ def test_robot_windup_dashboard(nb):
     np.testing.assert_allclose(fig.axes[1].get_lines()[2].get_ydata(), lib.e[:, 1], atol=1e-9)
     text = timed(update, ki=0.0, tau_max=100.0)
     assert text.count("settles (|e| < 0.01 rad)") == 5
-    dash = Dashboard(update, fig, **s45.ROBOT_WINDUP_CONTROLS)
-    dash._call(ki=300000.0, tau_max=35.0)
+    dash = Dashboard(update, fig, **{**s45.ROBOT_WINDUP_CONTROLS, "ki": (20000.0, 0.0, 400000.0, 2000.0)})
+    dash.refresh(ki=300000.0, tau_max=35.0)            # beyond the notebook's slider: a message on the figure
     assert "unstable even without limits: k_i = 300000 >= k_p k_v = 250000" in dash.text
     assert fig.axes[0].title.get_color() == "tab:red"
     dash.refresh(ki=20000.0)                           # a good value clears the warning
