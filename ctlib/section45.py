@@ -21,7 +21,6 @@ checks share:
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -546,8 +545,8 @@ def _finish(c, show):
 PROBLEM_4_5_1 = {"Ts": 0.02, "dt": 0.005, "nu": 0.1, "t_final": 5.0, "period": 1.0}
 
 
-@functools.lru_cache(maxsize=1)
 def _problem_451_runs():
+    """The three runs of Problem 4.5-1 with the library's law (plain Python: no compilation, ~0.3 s)."""
     p = PROBLEM_4_5_1
     kw = dict(t_final=p["t_final"], dt=p["dt"], period=p["period"], jit=False)   # no compilation
     return {
