@@ -1,15 +1,38 @@
-# test_section42.py - tests of ctlib.section42 (notebook 4.2: path generation).
-"""The notebook's helpers against independent facts, its dashboards through update(), and
-the Problem 4.2-x check functions with right and wrong answers (a wrong answer gets a hint,
-never the expected value)."""
+# test_section42.py - tests of notebook 4.2 (path generation) and its checks in ctlib.section42.
+"""The notebook's workspace test and dashboards (read from its cells and run here, every slider
+moved, plotted data compared with a direct computation), the library's polynomial coefficients
+against the derivations, and the Problem 4.2-x checks with right and wrong answers (a wrong answer
+gets a hint, never the expected value)."""
+import pathlib
+import textwrap
 import time
 
+import nbformat
 import numpy as np
 import pytest
 import sympy as sp
+from matplotlib.figure import Figure
 
 import ctlib
 from ctlib import section42 as s42
+from ctlib.course import figures
+
+NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "4.2-path-generation.ipynb"
+NOTEBOOK_DEFINES = ("def workspace_message", "def circle_dashboard", "VIA_TIMES = ", "def profile_figure",
+                    "def lfpb_dashboard", "def minimum_time_dashboard")
+
+
+@pytest.fixture(scope="module")
+def nb():
+    """The notebook's workspace test and dashboards, executed from its cells (what a student runs)."""
+    ns = {"np": np, "ctlib": ctlib, "textwrap": textwrap, "Figure": Figure,
+          **{name: getattr(figures, name) for name in ("new_figure", "style", "fit_limits", "draw_planar_arm")}}
+    cells = [c.source for c in nbformat.read(NOTEBOOK, 4).cells if c.cell_type == "code"]
+    for start in NOTEBOOK_DEFINES:
+        found = [src for src in cells if src.startswith(start)]
+        assert len(found) == 1, start
+        exec(compile(found[0], str(NOTEBOOK), "exec"), ns)
+    return ns
 
 
 def timed(update, **params):
@@ -31,8 +54,8 @@ def timed(update, **params):
     ((0.0, 0.0), 0.3, 2.0, 2.0, None),                         # around the base, a1 = a2
     ((0.3, 0.0), 0.3, 2.0, 2.0, "touches the edge"),           # through the base: folded arm
 ])
-def test_circle_workspace_message(center, radius, a1, a2, expected):
-    message = s42.circle_workspace_message(center, radius, a1, a2)
+def test_workspace_message(nb, center, radius, a1, a2, expected):
+    message = nb["workspace_message"](center, radius, a1, a2)
     if expected is None:
         assert message is None
         path = ctlib.paths.joint_space(ctlib.paths.circle(center, radius), a1, a2)
@@ -41,7 +64,7 @@ def test_circle_workspace_message(center, radius, a1, a2, expected):
         assert expected in message
 
 
-def test_workspace_message_agrees_with_the_joint_space_path():
+def test_workspace_message_agrees_with_the_joint_space_path(nb):
     rng = np.random.default_rng(1)
     for _ in range(40):
         center, radius = rng.uniform(-4, 4, 2), rng.uniform(0.1, 2.0)
@@ -51,13 +74,13 @@ def test_workspace_message_agrees_with_the_joint_space_path():
             fails = False
         except ValueError:
             fails = True
-        assert (s42.circle_workspace_message(center, radius, 2.0, 1.5) is not None) == fails
+        assert (nb["workspace_message"](center, radius, 2.0, 1.5) is not None) == fails
 
 
 # --- dashboards ---------------------------------------------------------------------------
 
-def test_circle_tracing_dashboard():
-    update, fig = s42.circle_tracing(a1=2.0, a2=2.0)
+def test_circle_dashboard(nb):
+    update, fig = nb["circle_dashboard"](2.0, 2.0)
     text = timed(update)
     assert "FK(IK) misses the point by" in text and "elbow down" in text
     arm_line = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "arm"][0]
@@ -70,18 +93,23 @@ def test_circle_tracing_dashboard():
         theta2_marker = fig.axes[2].get_lines()[1].get_ydata()[0]
         assert theta2_marker < 0                                  # elbow up: theta2 < 0
     text = timed(update, x_c=3.8, y_c=0.0)
-    assert text.startswith("⚠ circle leaves the workspace")
+    assert text.startswith("⚠ circle leaves the workspace") and "⚠" in fig.axes[0].get_title()
     assert len(arm_line.get_xdata()) == 0
     text = timed(update, t=2.0, x_c=-1.0, y_c=2.0, radius=0.8)      # any reachable circle
     assert "misses the point by" in text and len(arm_line.get_xdata()) == 3
 
 
-def test_circle_tracing_joint_plot_matches_the_ik():
-    update, fig = s42.circle_tracing()
-    timed(update, t=1.0)
-    t_line, deg = fig.axes[1].get_lines()[0].get_data()
-    q = ctlib.paths.joint_space(ctlib.paths.circle((2.0, 1.0), 0.5), 2.0, 2.0)(t_line)[0]
-    np.testing.assert_allclose(deg, np.degrees(q[:, 0]), atol=1e-9)
+def test_circle_dashboard_joint_plot_matches_the_ik(nb):
+    update, fig = nb["circle_dashboard"](2.0, 2.0)
+    for params in (dict(t=1.0), dict(x_c=1.5, y_c=-1.0, radius=0.7, elbow="up")):
+        timed(update, **params)
+        center = (params.get("x_c", 2.0), params.get("y_c", 1.0))
+        circle = ctlib.paths.circle(center, params.get("radius", 0.5))
+        for j in range(2):
+            t_line, deg = fig.axes[1 + j].get_lines()[0].get_data()
+            q = ctlib.paths.joint_space(circle, 2.0, 2.0, params.get("elbow", "down"))(t_line)[0]
+            np.testing.assert_allclose(np.cos(np.radians(deg)), np.cos(q[:, j]), atol=1e-9)
+            np.testing.assert_allclose(np.sin(np.radians(deg)), np.sin(q[:, j]), atol=1e-9)
 
 
 def mean_cubic_accelerations(times, q, qd):
@@ -92,34 +120,37 @@ def mean_cubic_accelerations(times, q, qd):
     return np.concatenate([[0.0], (before + after) / 2, [0.0]])
 
 
-def test_via_point_paths_dashboard():
-    update, fig = s42.via_point_paths(mean_cubic_accelerations)
+def test_via_dashboard(nb):
+    times, q_via = nb["VIA_TIMES"], nb["VIA_Q"]
+    update, fig = nb["via_dashboard"](times, q_via, mean_cubic_accelerations)
     text = timed(update)
     assert text.startswith("cubic: peak |q''|") and "quintic" in text
     t, q = fig.axes[0].get_lines()[0].get_data()          # cubic position
-    np.testing.assert_allclose(np.interp(s42.VIA_TIMES, t, q), s42.VIA_Q, atol=1e-9)
+    np.testing.assert_allclose(np.interp(times, t, q), q_via, atol=1e-9)
     t, qd = fig.axes[1].get_lines()[0].get_data()
-    np.testing.assert_allclose(np.interp(s42.VIA_TIMES, t, qd), [0, 20, 10, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(np.interp(times, t, qd), [0, 20, 10, 0, 0], atol=1e-9)
     text = timed(update, v1=80.0, v2=-40.0, v3=30.0, show_quintic=False)
     assert "quintic" not in text
     assert len(fig.axes[0].get_lines()[1].get_xdata()) == 0          # quintic hidden
     t, qd = fig.axes[1].get_lines()[0].get_data()
-    np.testing.assert_allclose(np.interp(s42.VIA_TIMES, t, qd), [0, 80, -40, 30, 0], atol=1e-9)
+    np.testing.assert_allclose(np.interp(times, t, qd), [0, 80, -40, 30, 0], atol=1e-9)
     # every slider moves the plotted data: compare with a direct computation at that value
     for kwargs in (dict(v1=-35.0), dict(v2=55.0), dict(v3=-90.0)):
-        timed(update, **kwargs)
+        text = timed(update, **kwargs)
         qd_via = np.array([0.0, kwargs.get("v1", 20.0), kwargs.get("v2", 10.0), kwargs.get("v3", 0.0), 0.0])
-        direct = ctlib.paths.cubic(s42.VIA_TIMES, s42.VIA_Q, qd_via)(t)
+        direct = ctlib.paths.cubic(times, q_via, qd_via)(t)
         for ax, y in zip(fig.axes, direct):
             np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), y[:, 0], atol=1e-9)
-        qui = ctlib.paths.quintic(s42.VIA_TIMES, s42.VIA_Q, qd_via,
-                                  mean_cubic_accelerations(s42.VIA_TIMES, s42.VIA_Q, qd_via))(t)
+        qui = ctlib.paths.quintic(times, q_via, qd_via, mean_cubic_accelerations(times, q_via, qd_via))(t)
         for ax, y in zip(fig.axes, qui):
             np.testing.assert_allclose(ax.get_lines()[1].get_ydata(), y[:, 0], atol=1e-6)
+        co = ctlib.paths.cubic(times, q_via, qd_via).coeffs[:, :, 0]     # (4.2.5): q'' = 2c + 6d tau
+        jumps = 2 * co[1:, 2] - (2 * co[:-1, 2] + 6 * co[:-1, 3] * np.diff(times)[:-1])
+        assert f"by {', '.join(f'{j:+.0f}' for j in jumps)} deg/s^2" in text
 
 
-def test_lfpb_profile_dashboard():
-    update, fig = s42.lfpb_profile(q0=0.0, q1=90.0, T=2.0)
+def test_lfpb_dashboard(nb):
+    update, fig = nb["lfpb_dashboard"](q0=0.0, q1=90.0, T=2.0)
     text = timed(update)
     assert "t_b = 0.5 s, v = 60 deg/s" in text
     t, q = fig.axes[2].get_lines()[0].get_data()
@@ -142,8 +173,8 @@ def test_lfpb_profile_dashboard():
         assert len(fig.axes[0].get_lines()[0].get_xdata()) == 0
 
 
-def test_minimum_time_profile_dashboard():
-    update, fig = s42.minimum_time_profile()
+def test_minimum_time_dashboard(nb):
+    update, fig = nb["minimum_time_dashboard"]()
     text = timed(update)
     assert "t_s = 1.000 s, t_f = 2.000 s" in text
     t, qdd = fig.axes[0].get_lines()[0].get_data()
@@ -160,6 +191,28 @@ def test_minimum_time_profile_dashboard():
             np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), y[:, 0], atol=1e-9)
 
 
+# --- the library against the derivations ----------------------------------------------------
+
+def test_library_polynomials_are_the_derived_ones():
+    # what the notebook derives in sympy, (4.2.6)-(4.2.7) and Problem 4.2-4, against ctlib.paths
+    tau, T = sp.symbols("tau T", positive=True)
+    for n in (4, 6):
+        c = sp.symbols(f"c0:{n}")
+        ends = sp.symbols(f"e0:{n}")
+        poly = sum(ci * tau**i for i, ci in enumerate(c))
+        conditions = [sp.Eq(sp.diff(poly, tau, k).subs(tau, at), ends[j * n // 2 + k])
+                      for j, at in enumerate((0, T)) for k in range(n // 2)]
+        solved = sp.solve(conditions, c)
+        numbers = dict(zip((T, *ends), np.random.default_rng(n).uniform(0.5, 2.0, n + 1)))
+        want = [float(solved[ci].subs(numbers)) for ci in c]
+        e = [numbers[x] for x in ends]
+        if n == 4:       # (q_k, v_k, q_k+1, v_k+1)
+            got = ctlib.paths.cubic_coefficients(numbers[T], e[0], e[2], e[1], e[3])
+        else:            # (q_0, v_0, a_0, q_1, v_1, a_1)
+            got = ctlib.paths.quintic_coefficients(numbers[T], e[0], e[3], e[1], e[4], e[2], e[5])
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
 # --- exercise checks ------------------------------------------------------------------------
 
 Q0, QF, V0, VF, AM, T0, SIGMA = sp.symbols("q_0 q_f v_0 v_f a_M t_0 sigma", real=True)
@@ -169,7 +222,7 @@ TS_RIGHT = T0 + (sp.sqrt(SIGMA * AM * (QF - Q0) + (V0**2 + VF**2) / 2) - SIGMA *
 @pytest.mark.parametrize("check", [s42.check_4_2_1, s42.check_4_2_2, s42.check_4_2_2b, s42.check_4_2_3,
                                    s42.check_4_2_4, s42.check_4_2_4b])
 def test_checks_report_the_placeholder_in_one_line(check, capsys):
-    assert check(None) is False
+    assert check(None) is None
     out = capsys.readouterr().out
     assert "not done yet" in out and out.count("\n") == 1
     assert getattr(ctlib.exercises, check.__name__) is check          # found through ctlib.exercises
