@@ -1,180 +1,59 @@
-# ctlib/section43.py - dashboards and exercise checks for notebook 4.3 (simulation)
-"""Dashboards and Problem checks for the notebook ``4.3-simulation.ipynb``.
+# ctlib/section43.py - the T_R choices of the digital-loop dashboard and the checks of notebook 4.3
+"""The machinery of notebook ``4.3-simulation.ipynb`` that is not lesson content.
 
-The lesson itself -- the state equation (4.3.3)-(4.3.5), the Runge-Kutta
-step, the digital loop of Figure 4.3.3, the sampled-loop analysis -- is
-written out in the notebook.  This module only draws and checks:
+The lesson (the state equation (4.3.3)-(4.3.5), the Runge-Kutta step, the
+digital loop of Figure 4.3.3, the sampled-loop analysis and the dashboards
+around them) is written in the notebook.  This module holds:
 
-* :func:`digital_loop` and :func:`digital_loop_controls`: a dashboard around
-  the notebook's own digital-control loop, with sliders for the sample
-  period T, the Runge-Kutta step T_R (only divisors of T are offered, see
-  :func:`step_choices`) and the PD gains;
-* :func:`van_der_pol_dashboard`: a slider for alpha around the notebook's
-  own Van der Pol simulation;
+* :func:`step_choices`, :func:`snap_step` and :func:`digital_loop_controls`:
+  the Runge-Kutta steps T_R that divide the sample period T, and sliders
+  whose T_R offers only those;
 * :data:`FLEX`, :func:`check_4_3_1` and :func:`check_4_3_2`: the Problems'
-  data and checks.  A check compares the student's simulated trajectory
-  with its own independent integration (scipy's ``solve_ivp``); a failing
-  check gives a hint, never the expected value.
+  data and checks (contract of :mod:`ctlib.course.checks`).  A check compares
+  the student's simulated trajectory with its own integration (scipy's
+  ``solve_ivp``); a failing item gives a hint, never the expected value.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from matplotlib.figure import Figure
 
-from .course.figures import new_figure
-from .course.checks import Checklist, register
+from .course.checks import Checklist, not_done, register
 
-__all__ = [
-    "step_choices",
-    "digital_loop",
-    "digital_loop_controls",
-    "van_der_pol_dashboard",
-    "FLEX",
-    "check_4_3_1",
-    "check_4_3_2",
-]
+__all__ = ["step_choices", "snap_step", "digital_loop_controls", "FLEX", "check_4_3_1", "check_4_3_2"]
 
-
-# ---------------------------------------------------------------------------
-# The digital loop of Figure 4.3.3: a dashboard around the notebook's loop
-# ---------------------------------------------------------------------------
 
 def step_choices(T, largest=0.02, unit=1e-3):
-    """Runge-Kutta steps T_R that divide the sample period T: whole multiples of ``unit``, at most ``largest``.
+    """Runge-Kutta steps T_R = j * unit <= largest that divide the sample period T (s), increasing.
 
-    Parameters
-    ----------
-    T : float
-        Sample period (s).
-    largest : float
-        Longest step offered (s).
-    unit : float
-        Grid of the offered steps (s); default 1 ms.
+    ``[T]`` when no multiple of ``unit`` divides T.
 
-    Returns
-    -------
-    list of float
-        The steps j * unit (j = 1, 2, ...) with T / (j * unit) an integer,
-        increasing; ``[T]`` when no multiple of ``unit`` divides T.
-
-    Examples
-    --------
     >>> step_choices(0.1)
     [0.001, 0.002, 0.004, 0.005, 0.01, 0.02]
     """
-    units = T / unit
-    n_units = round(units)
-    if abs(units - n_units) > 1e-9 * max(1.0, units) or n_units < 1:
+    n_units = round(T / unit)
+    if abs(T / unit - n_units) > 1e-9 * max(1.0, T / unit) or n_units < 1:
         return [float(T)]
-    out = [j * unit for j in range(1, n_units + 1)
-           if n_units % j == 0 and j * unit <= largest * (1 + 1e-12)]
-    return [round(s, 12) for s in out] or [float(T)]
+    out = [round(j * unit, 12) for j in range(1, n_units + 1) if n_units % j == 0 and j * unit <= largest * (1 + 1e-12)]
+    return out or [float(T)]
 
 
-def _nearest_choice(T, T_R):
-    """The step of :func:`step_choices` (T) nearest to T_R (on a log scale)."""
-    return min(step_choices(T), key=lambda s: abs(math.log(s / T_R)))
-
-
-def _snap(T, T_R):
-    """T_R itself if it divides T, else the nearest step that does (a choice, or T / m)."""
+def snap_step(T, T_R):
+    """T_R itself if it divides T, else the nearest step that does: a :func:`step_choices` entry or T / m."""
     m = round(T / T_R)
     if m >= 1 and abs(m * T_R - T) <= 1e-9 * T:
         return T_R
-    best = _nearest_choice(T, T_R)
+    best = min(step_choices(T), key=lambda s: abs(math.log(s / T_R)))
     m = max(1, m)                                # off the grid: the nearest T / m may be closer
     return T / m if abs(T / m - T_R) < abs(best - T_R) else best
 
 
-def digital_loop(run, poles=None, t_final=2.0):
-    """Dashboard of a digital controller between its samples (Figure 4.3.3).
-
-    Parameters
-    ----------
-    run : callable
-        ``run(T, T_R, kp, kv, t_final)`` -> result with attributes ``t`` (K,),
-        ``e`` and ``tau`` (K, 2) on the T_R grid and ``status`` ("ok" or
-        "diverged at t = ... s"): the notebook's own simulation of the
-        sampled loop.
-    poles : callable or None
-        ``poles(kp, kv, T)`` -> eigenvalues of the sampled error system,
-        shown in the title (stable, on the limit, or unstable).
-    t_final : float
-        Length of every run (s).
-
-    Returns
-    -------
-    update : callable
-        ``update(T=0.1, T_R=0.005, kp=100.0, kv=20.0)``.  A T_R that does not
-        divide T is moved to the nearest step that does, and the text says so.
-    fig : matplotlib.figure.Figure
-    """
-    fig, axes = new_figure(2, 1, height_per_row=2.6)
-    colors = ("tab:blue", "tab:orange")
-    lines = {}
-    for ax, key, label in ((axes[0], "e", "tracking error e (rad)"), (axes[1], "tau", "torque $\\tau$ (N m)")):
-        sym = "e" if key == "e" else "\\tau"
-        for i, color in enumerate(colors):
-            (lines[key, i],) = ax.plot([], [], color=color, lw=1.2, label=f"${sym}_{i + 1}$ every $T_R$")
-            (lines[key, i, "s"],) = ax.plot([], [], "o", color=color, ms=3.5, mfc="white",
-                                             label=f"${sym}_{i + 1}$ at the samples $kT$")
-        ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("time t (s)")
-    axes[-1].set_xlim(0.0, t_final)
-    fig.legend(handles=[lines["e", 0], lines["e", 0, "s"], lines["e", 1], lines["e", 1, "s"]],
-               labels=["joint 1 every $T_R$", "joint 1 at $t = kT$", "joint 2 every $T_R$", "joint 2 at $t = kT$"],
-               loc="outside lower center", ncol=4, fontsize=8)
-
-    def update(T=0.1, T_R=0.005, kp=100.0, kv=20.0):
-        step = _snap(T, T_R)
-        res = run(T, step, kp, kv, t_final)
-        m = round(T / step)
-        for key in ("e", "tau"):
-            data = getattr(res, key)
-            for i in range(2):
-                lines[key, i].set_data(res.t, data[:, i])
-                lines[key, i, "s"].set_data(res.t[::m], data[::m, i])
-        for ax in axes:
-            ax.relim()
-            ax.autoscale_view(scalex=False)
-        snapped = "" if step == T_R else f" (T_R = {1e3 * T_R:g} ms does not divide T: moved to {1e3 * step:.4g} ms)"
-        head = f"T = {1e3 * T:g} ms, T_R = {1e3 * step:.4g} ms ({m} RK4 steps per sample), kp = {kp:g}, kv = {kv:g}"
-        rho = None if poles is None else float(np.abs(poles(kp, kv, T)).max())
-        verdict = ""
-        if rho is not None:
-            if rho > 1 + 1e-9:
-                verdict = f"sampled loop unstable: |z| = {rho:.3f} > 1"
-            elif rho > 1 - 1e-9:
-                verdict = "sampled loop on its stability limit: |z| = 1"
-            else:
-                verdict = f"sampled loop stable: |z| = {rho:.3f}"
-        if res.status != "ok":
-            axes[0].set_title(f"⚠ unstable: {res.status}" + (f" ({verdict})" if verdict else ""),
-                              color="tab:red", fontsize=10)
-            axes[0].set_ylim(-1.0, 1.0)
-            return f"⚠ {head}: {res.status}; {verdict or 'the sample period is too long for these gains'}{snapped}"
-        color = "tab:red" if verdict.startswith("sampled loop unstable") else "black"
-        axes[0].set_title(("⚠ " if color == "tab:red" else "") + (verdict or "digital computed torque")
-                          + f", T k_v = {T * kv:.3g} (cf. Figure 4.3.3)", color=color, fontsize=10)
-        late = res.t >= t_final / 2
-        e_all = float(np.abs(res.e[late]).max())
-        e_samples = float(np.abs(res.e[::m][res.t[::m] >= t_final / 2]).max())
-        return (f"{head}; for t >= {t_final / 2:g} s max |e| = {e_samples:.3g} rad at the samples, "
-                f"{e_all:.3g} rad including between them" + (f"; {verdict}" if verdict else "") + snapped)
-
-    return update, fig
-
-
 def digital_loop_controls(T=0.1, T_R=0.005, kp=100.0, kv=20.0):
-    """Sliders for :func:`digital_loop`: T_R offers only the divisors of T.
+    """Sliders ``T``, ``T_R``, ``kp``, ``kv`` for :class:`ctlib.course.dashboards.Dashboard`.
 
-    Returns a dict of widgets (``T``, ``T_R``, ``kp``, ``kv``) to pass to
-    :class:`ctlib.course.dashboards.Dashboard`.  When T moves, the T_R slider's
-    choices become :func:`step_choices` of the new T and its value the
-    choice nearest to the previous one.
+    T_R offers only :func:`step_choices` of T; when T moves, its choices
+    follow, and its value becomes the choice nearest the previous one.
     """
     import ipywidgets as w
 
@@ -183,26 +62,29 @@ def digital_loop_controls(T=0.1, T_R=0.005, kp=100.0, kv=20.0):
     def options(period):
         return [(f"{1e3 * s:g} ms", s) for s in step_choices(period)]
 
-    T_w = w.FloatSlider(value=T, min=0.005, max=0.15, step=0.005, readout_format=".3f",
-                        description="T (s)", style=style, layout=layout)
-    T_R_w = w.SelectionSlider(options=options(T), value=_nearest_choice(T, T_R), description="T_R",
-                              style=style, layout=layout)
-    kp_w = w.FloatSlider(value=kp, min=10.0, max=800.0, step=10.0, description="k_p (1/s²)",
-                         style=style, layout=layout)
-    kv_w = w.FloatSlider(value=kv, min=2.0, max=60.0, step=1.0, description="k_v (1/s)",
-                         style=style, layout=layout)
+    def nearest(period, step):
+        return min(step_choices(period), key=lambda s: abs(math.log(s / step)))
+
+    T_w = w.FloatSlider(value=T, min=0.005, max=0.15, step=0.005, readout_format=".3f", description="T (s)",
+                        style=style, layout=layout)
+    T_R_w = w.SelectionSlider(options=options(T), value=nearest(T, T_R), description="T_R", style=style,
+                              layout=layout)
+    kp_w = w.FloatSlider(value=kp, min=10.0, max=800.0, step=10.0, description="k_p (1/s²)", style=style,
+                         layout=layout)
+    kv_w = w.FloatSlider(value=kv, min=2.0, max=60.0, step=1.0, description="k_v (1/s)", style=style,
+                         layout=layout)
 
     def follow(change):
         previous = T_R_w.value
         T_R_w.options = options(change["new"])
-        T_R_w.value = _nearest_choice(change["new"], previous)
+        T_R_w.value = nearest(change["new"], previous)
 
     T_w.observe(follow, names="value")
     return {"T": T_w, "T_R": T_R_w, "kp": kp_w, "kv": kv_w}
 
 
 # ---------------------------------------------------------------------------
-# Limit cycles (for the Van der Pol dashboard and check)
+# Limit cycles (for the check of Problem 4.3-2)
 # ---------------------------------------------------------------------------
 
 def _peaks(t, y):
@@ -227,74 +109,6 @@ def _cycle(t, x1, n_peaks=4):
     return float(py.mean()), float(np.diff(pt).mean()), settled
 
 
-def van_der_pol_dashboard(run, envelope=None, x0=(0.1, 0.1), dt=0.025):
-    """Van der Pol time plots and phase plane with a slider for alpha (Problem 4.3-2).
-
-    Parameters
-    ----------
-    run : callable
-        ``run(alpha, x0, t_final, dt)`` -> ``(t, x)`` with x of shape (K, 2):
-        the notebook's own simulation.
-    envelope : callable or None
-        ``envelope(alpha, r0, t)``: a predicted amplitude of x1 (drawn dashed
-        for alpha <= 0.3).
-    x0 : pair
-        Initial state.
-    dt : float
-        Runge-Kutta step (s).
-
-    Returns
-    -------
-    update : callable
-        ``update(alpha=0.1)`` integrates for 12 / alpha s (between 60 and
-        240 s, since the amplitude grows roughly like e^(alpha t / 2)) and
-        reports the limit cycle's amplitude and period.
-    fig : matplotlib.figure.Figure
-    """
-    fig = Figure(figsize=(10.0, 4.2), layout="constrained")
-    ax_t, ax_p = fig.subplots(1, 2, width_ratios=[1.6, 1.0])
-    (l1,) = ax_t.plot([], [], lw=1.0, label="$x_1$")
-    (l2,) = ax_t.plot([], [], lw=1.0, label="$x_2$")
-    (env,) = ax_t.plot([], [], "k--", lw=0.8, label="averaging envelope of $x_1$")
-    ax_t.set_xlabel("time t (s)")
-    ax_t.set_ylabel("state $x_1$, $x_2$ (dimensionless)")
-    ax_t.legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=3, fontsize=8, frameon=False)
-    ax_t.grid(True, alpha=0.3)
-    (ph,) = ax_p.plot([], [], lw=0.8, color="tab:purple", label="trajectory")
-    (cyc,) = ax_p.plot([], [], lw=2.0, color="tab:red", label="last cycle")
-    ax_p.plot([x0[0]], [x0[1]], "ko", ms=4, label="start")
-    ax_p.set_xlabel("$x_1$ (dimensionless)")
-    ax_p.set_ylabel("$x_2$ (dimensionless)")
-    ax_p.set_title("phase plane", fontsize=10)
-    ax_p.legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=3, fontsize=8, frameon=False)
-    ax_p.grid(True, alpha=0.3)
-    r0 = math.hypot(*x0)
-
-    def update(alpha=0.1):
-        if not alpha > 0:
-            raise ValueError(f"alpha must be positive here, got {alpha}")
-        t_final = min(240.0, max(60.0, 12.0 / alpha))
-        t, x = run(alpha, x0, t_final, dt)
-        t, x = np.asarray(t), np.asarray(x)
-        l1.set_data(t, x[:, 0])
-        l2.set_data(t, x[:, 1])
-        show_env = envelope is not None and alpha <= 0.3
-        env.set_data(t, envelope(alpha, r0, t) if show_env else np.full_like(t, np.nan))
-        amplitude, period, _ = _cycle(t, x[:, 0])
-        ph.set_data(x[:, 0], x[:, 1])
-        last = t >= t[-1] - (period if math.isfinite(period) else 7.0)
-        cyc.set_data(x[last, 0], x[last, 1])
-        ax_t.set_xlim(0.0, t_final)
-        for ax in (ax_t, ax_p):
-            ax.relim()
-            ax.autoscale_view(scalex=ax is ax_p)
-        ax_t.set_title(f"Van der Pol, alpha = {alpha:g}, x(0) = ({x0[0]:g}, {x0[1]:g})", fontsize=10)
-        return (f"alpha = {alpha:g}: limit cycle amplitude max x1 = {amplitude:.4f}, "
-                f"period = {period:.3f} s (2 pi = {2 * math.pi:.3f} s), run of {t_final:g} s")
-
-    return update, fig
-
-
 # ---------------------------------------------------------------------------
 # Exercise checks
 # ---------------------------------------------------------------------------
@@ -302,13 +116,6 @@ def van_der_pol_dashboard(run, envelope=None, x0=(0.1, 0.1), dt=0.025):
 #: Our parameters for Problem 4.3-1 (the book's are not in Chapter 4): motor and load
 #: inertias (kg m^2), shaft stiffness (N m/rad) and damping (N m s/rad), step torque (N m).
 FLEX = dict(J_m=0.1, J_L=0.4, k=10.0, b=0.05, u=1.0)
-
-
-def _not_done(title, *answers):
-    if any(a is None or a is Ellipsis for a in answers):
-        print(f"{title}: not done yet -- replace the placeholder None by your answer and run the check again")
-        return True
-    return False
 
 
 def _times(c, t, x, n_states, t_min, label=""):
@@ -369,8 +176,8 @@ def check_4_3_1(t, x, params=None, show=True):
         True when the trajectory agrees with an independent integration.
     """
     title = "Problem 4.3-1"
-    if _not_done(title, t, x):
-        return False
+    if not_done(title, t, x, what="the times t_flex and states x_flex of your run", show=show):
+        return None
     c = Checklist(title)
     p = dict(FLEX if params is None else params)
     answer = _times(c, t, x, 4, 2.0)
@@ -439,8 +246,8 @@ def check_4_3_2(runs, cycle=None, show=True):
         settled, and the measured cycle agrees with them.
     """
     title = "Problem 4.3-2"
-    if _not_done(title, runs, cycle):
-        return False
+    if not_done(title, runs, cycle, what="your runs and the cycle measured on them", show=show):
+        return None
     c = Checklist(title)
     if not isinstance(runs, dict) or not all(a in runs for a in (0.1, 0.8)):
         c.check(False, "", "runs must be a dict {0.1: (t, x), 0.8: (t, x)}")

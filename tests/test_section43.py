@@ -1,16 +1,37 @@
-# test_section43.py - tests of ctlib.section43 (notebook 4.3: computer simulation).
-"""The notebook's dashboards through update() (every slider moved, plotted data compared with a
-direct computation) and the Problem 4.3-x checks with right answers (from closed forms and
-integrations written here) and wrong ones (each gets its hint, never the expected value)."""
+# test_section43.py - tests of notebook 4.3 (computer simulation) and of ctlib.section43.
+"""The notebook's dashboards (read from its cells and run here) through update(): every slider
+moved, plotted data compared with a direct computation; the T_R choices; and the Problem 4.3-x
+checks with right answers (from closed forms and integrations written here) and wrong ones (each
+gets its hint, never the expected value)."""
 import math
+import pathlib
 import time
 
+import nbformat
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 
 import ctlib
 from ctlib import section43 as s43
+from ctlib.course import figures
 from ctlib.course.dashboards import Dashboard
+
+NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "4.3-simulation.ipynb"
+NOTEBOOK_DEFINES = ("def digital_dashboard", "def cycle_of")
+
+
+@pytest.fixture(scope="module")
+def nb():
+    """The notebook's dashboards, executed from its cells (what a student runs)."""
+    ns = {"np": np, "ctlib": ctlib, "s43": s43, "Figure": Figure,
+          **{name: getattr(figures, name) for name in ("new_figure", "style", "fit_limits")}}
+    cells = [c.source for c in nbformat.read(NOTEBOOK, 4).cells if c.cell_type == "code"]
+    for start in NOTEBOOK_DEFINES:
+        found = [src for src in cells if src.startswith(start)]
+        assert len(found) == 1, start
+        exec(compile(found[0], str(NOTEBOOK), "exec"), ns)
+    return ns
 
 
 @pytest.fixture(scope="module")
@@ -62,9 +83,16 @@ def sampled_poles(kp, kv, T):
     return np.linalg.eigvals(Phi)
 
 
-def test_digital_loop_dashboard_plots_the_run_of_every_slider(arm):
+def test_snap_step():
+    assert s43.snap_step(0.1, 0.005) == 0.005
+    for T, T_R in ((0.02, 0.003), (0.1, 0.0013), (0.035, 0.004), (0.1, 0.5)):
+        step = s43.snap_step(T, T_R)
+        assert abs(T / step - round(T / step)) < 1e-9 and round(T / step) >= 1
+
+
+def test_digital_dashboard_plots_the_run_of_every_slider(nb, arm):
     run = lib_run(arm)
-    update, fig = s43.digital_loop(run, poles=sampled_poles, t_final=2.0)
+    update, fig = nb["digital_dashboard"](run, sampled_poles, t_final=2.0)
     text = timed(update)
     assert text.startswith("T = 100 ms, T_R = 5 ms (20 RK4 steps per sample), kp = 100, kv = 20")
     assert "on its stability limit" in text
@@ -90,9 +118,9 @@ def test_digital_loop_dashboard_plots_the_run_of_every_slider(arm):
     assert "stable: |z| = " in update(T=0.05) and "unstable" not in update(T=0.05)
 
 
-def test_digital_loop_dashboard_snaps_the_step_and_reports_instability(arm):
+def test_digital_dashboard_snaps_the_step_and_reports_instability(nb, arm):
     run = lib_run(arm)
-    update, fig = s43.digital_loop(run, poles=sampled_poles)
+    update, fig = nb["digital_dashboard"](run, sampled_poles)
     text = timed(update, T=0.02, T_R=0.003)                   # 3 ms does not divide 20 ms
     assert "T_R = 3 ms does not divide T: moved to" in text
     t = fig.axes[0].get_lines()[0].get_xdata()
@@ -108,8 +136,6 @@ def test_digital_loop_dashboard_snaps_the_step_and_reports_instability(arm):
     assert fig.axes[0].get_title().startswith("⚠ unstable: diverged at t =")
     text = timed(update, T=0.1, kv=25.0)                      # T kv = 2.5 > 2
     assert "sampled loop unstable" in text and fig.axes[0].title.get_color() == "tab:red"
-    update_plain, _ = s43.digital_loop(run)                   # without a pole function
-    assert "max |e|" in update_plain(T=0.05)
 
 
 def test_digital_loop_controls_offer_only_divisors(arm):
@@ -153,7 +179,7 @@ def vdp_rk4(alpha, x0=(0.1, 0.1), t_final=200.0, dt=0.01):
     return np.arange(n + 1) * dt, out
 
 
-def test_van_der_pol_dashboard_plots_the_run_of_its_slider():
+def test_van_der_pol_dashboard_plots_the_run_of_its_slider(nb):
     calls = []
 
     def run(alpha, x0, t_final, dt):
@@ -161,7 +187,7 @@ def test_van_der_pol_dashboard_plots_the_run_of_its_slider():
         return vdp_rk4(alpha, x0, t_final, dt)
 
     envelope = lambda alpha, r0, t: 2.0 / np.sqrt(1.0 + (4.0 / r0**2 - 1.0) * np.exp(-alpha * t))  # noqa: E731
-    update, fig = s43.van_der_pol_dashboard(run, envelope=envelope)
+    update, fig = nb["van_der_pol_dashboard"](run, envelope)
     ax_t, ax_p = fig.axes
     for alpha in (0.1, 0.05, 0.8, 3.0):
         text = timed(update, alpha=alpha)
@@ -183,15 +209,12 @@ def test_van_der_pol_dashboard_plots_the_run_of_its_slider():
         assert f"alpha = {alpha:g}" in ax_t.get_title()
     with pytest.raises(ValueError, match="alpha must be positive"):
         update(alpha=0.0)
-    update_plain, fig_plain = s43.van_der_pol_dashboard(run)          # no envelope
-    update_plain(alpha=0.1)
-    assert np.all(np.isnan(fig_plain.axes[0].get_lines()[2].get_ydata()))
 
 
-def test_van_der_pol_dashboard_measures_the_published_cycle():
+def test_van_der_pol_dashboard_measures_the_published_cycle(nb):
     # mu = 1: amplitude 2.00862, period 6.66329 -- standard values of the Van der Pol limit cycle,
     # found by many independent integrations (not by this code).
-    update, _ = s43.van_der_pol_dashboard(lambda a, x0, tf, dt: vdp_rk4(a, x0, 120.0, 0.01))
+    update, _ = nb["van_der_pol_dashboard"](lambda a, x0, tf, dt: vdp_rk4(a, x0, 120.0, 0.01), lambda a, r0, t: t)
     text = update(alpha=1.0)
     amplitude = float(text.split("max x1 = ")[1].split(",")[0])
     period = float(text.split("period = ")[1].split(" s")[0])
@@ -257,7 +280,7 @@ def test_check_4_3_1_hints_without_the_answer(capsys):
 
 
 def test_check_4_3_1_not_done_is_one_line(capsys):
-    assert s43.check_4_3_1(None, None) is False
+    assert s43.check_4_3_1(None, None) is None
     out = capsys.readouterr().out
     assert out.count("\n") == 1 and "not done yet" in out
     assert ctlib.exercises.check_4_3_1 is s43.check_4_3_1
@@ -297,10 +320,10 @@ def test_check_4_3_2_wants_evidence_not_numbers(vdp_answer, capsys):
     fake_runs = {0.1: (t, fake), 0.8: (t, fake)}
     assert not s43.check_4_3_2(fake_runs, {0.1: (2.0, 2 * math.pi), 0.8: (2.0, 2 * math.pi)})
     assert "differs from an independent integration" in capsys.readouterr().out
-    assert s43.check_4_3_2(None, {0.1: (2.0, 2 * math.pi), 0.8: (2.0, 2 * math.pi)}) is False
+    assert s43.check_4_3_2(None, {0.1: (2.0, 2 * math.pi), 0.8: (2.0, 2 * math.pi)}) is None
     out = capsys.readouterr().out
     assert out.count("\n") == 1 and "not done yet" in out
-    assert s43.check_4_3_2(runs, None) is False
+    assert s43.check_4_3_2(runs, None) is None
     assert "not done yet" in capsys.readouterr().out
 
 
