@@ -118,14 +118,10 @@ def _min_time_hint(got, q0, qf, v0, vf, a, t0, sigma, want):
 
 @register("4.2-1")
 def check_4_2_1(t_s, show=True):
-    """Problem 4.2-1: the switching time of a minimum-time move with end velocities.
+    """Problem 4.2-1: the switching time ``t_s`` of a minimum-time move with end velocities (cf. (4.2.11)).
 
-    Parameters
-    ----------
-    t_s : sympy expression
-        t_s in the symbols ``q_0, q_f, v_0, v_f, a_M, t_0, sigma`` (sigma = +1
-        if the move starts at +a_M, -1 if at -a_M); compare (4.2.11).  Tried
-        on seven moves, one of which must brake first.
+    ``t_s`` is a sympy expression in ``q_0, q_f, v_0, v_f, a_M, t_0, sigma`` (sigma = +1 if the move
+    starts at +a_M, -1 if at -a_M), tried on seven moves, one of which must brake first.
     """
     title = "Problem 4.2-1"
     if not_done(title, t_s, what="t_s, a sympy expression", show=show):
@@ -158,13 +154,9 @@ def _cubic(T, q0, q1, v0, v1, d_sign=+1):
 
 @register("4.2-2")
 def check_4_2_2(pieces, show=True):
-    """Problem 4.2-2 (a): the two cubics of the path 0 -> 5 -> 10 of :data:`PROBLEM_4_2_2`.
+    """Problem 4.2-2 (a): the cubics on [0, 1] s and [1, 2] s of :data:`PROBLEM_4_2_2`, polynomials in ``t``.
 
-    Parameters
-    ----------
-    pieces : pair of sympy expressions
-        The cubics on [0, 1] s and on [1, 2] s, each a polynomial in the
-        *absolute* time ``t``.  Each boundary condition (4.2.2) is reported.
+    Each boundary condition (4.2.2) is reported.
     """
     import sympy as sp
 
@@ -251,14 +243,9 @@ def _lfpb_hint(expr, got, tb, dq, T, v0, v1):
 
 @register("4.2-3")
 def check_4_2_3(velocities, show=True):
-    """Problem 4.2-3: cruise velocities of the LFPB through the via points of Problem 4.2-2.
+    """Problem 4.2-3: the LFPB cruise velocity v(t_b) of each interval of Problem 4.2-2 (sympy, in ``t_b``).
 
-    Parameters
-    ----------
-    velocities : pair of sympy expressions
-        The velocity v of the line of each interval as a function of the
-        blend time ``t_b``, from the consistency condition.  Tried for blend
-        times in (0, T/2].
+    Tried for blend times in (0, T/2].
     """
     title = "Problem 4.2-3"
     if not_done(title, velocities, what="a pair of sympy expressions in t_b", show=show):
@@ -290,14 +277,10 @@ _QUINTIC_SYMBOLS = ("tau", "T", "q_0", "q_1", "v_0", "v_1", "a_0", "a_1")
 
 @register("4.2-4")
 def check_4_2_4(q_quintic, show=True):
-    """Problem 4.2-4 (a): the quintic matching q, q', q'' at both ends of an interval.
+    """Problem 4.2-4 (a): the quintic q(tau) on [0, T] matching q, q', q'' at both ends of an interval.
 
-    Parameters
-    ----------
-    q_quintic : sympy expression
-        q(tau) on [0, T], of degree 5 in ``tau``, with coefficients in
-        ``T, q_0, q_1, v_0, v_1, a_0, a_1``.  Each of the six conditions is
-        tried on six sets of numbers and reported.
+    A sympy expression in ``tau, T, q_0, q_1, v_0, v_1, a_0, a_1``; each of the six conditions is
+    tried on six sets of numbers and reported.
     """
     import sympy as sp
 

@@ -83,9 +83,7 @@ def digital_loop_controls(T=0.1, T_R=0.005, kp=100.0, kv=20.0):
     return {"T": T_w, "T_R": T_R_w, "kp": kp_w, "kv": kv_w}
 
 
-# ---------------------------------------------------------------------------
-# Limit cycles (for the check of Problem 4.3-2)
-# ---------------------------------------------------------------------------
+# --- the checks -------------------------------------------------------------------------------
 
 def _peaks(t, y):
     """Times and heights of the local maxima of samples y(t), refined by a parabola through three samples."""
@@ -109,10 +107,6 @@ def _cycle(t, x1, n_peaks=4):
     return float(py.mean()), float(np.diff(pt).mean()), settled
 
 
-# ---------------------------------------------------------------------------
-# Exercise checks
-# ---------------------------------------------------------------------------
-
 #: Our parameters for Problem 4.3-1 (the book's are not in Chapter 4): motor and load
 #: inertias (kg m^2), shaft stiffness (N m/rad) and damping (N m s/rad), step torque (N m).
 FLEX = dict(J_m=0.1, J_L=0.4, k=10.0, b=0.05, u=1.0)
@@ -121,11 +115,9 @@ FLEX = dict(J_m=0.1, J_L=0.4, k=10.0, b=0.05, u=1.0)
 def _times(c, t, x, n_states, t_min, label=""):
     """The answer as float arrays (t, x), or None after recording what is wrong with its shape."""
     try:
-        t = np.asarray(t, dtype=float).ravel()
-        x = np.asarray(x, dtype=float)
+        t, x = np.asarray(t, dtype=float).ravel(), np.asarray(x, dtype=float)
     except (TypeError, ValueError):
-        c.check(False, "", "t and x must be arrays of numbers (t of shape (K,), x of shape (K, "
-                f"{n_states}))")
+        c.check(False, "", f"t and x must be arrays of numbers (t of shape (K,), x of shape (K, {n_states}))")
         return None
     if x.ndim != 2 or x.shape[0] != t.size or x.shape[1] != n_states:
         c.check(False, "", f"x must have one row per time and {n_states} columns: shape ({t.size}, {n_states}), "
@@ -146,9 +138,8 @@ def _reference(rhs, x0, t):
     """An independent integration of x' = rhs(t, x) on the times t (scipy's DOP853, tight tolerances)."""
     from scipy.integrate import solve_ivp
 
-    sol = solve_ivp(rhs, (0.0, float(t[-1])), np.asarray(x0, float), method="DOP853", t_eval=t,
-                    rtol=1e-10, atol=1e-11)
-    return sol.y.T
+    return solve_ivp(rhs, (0.0, float(t[-1])), np.asarray(x0, float), method="DOP853", t_eval=t, rtol=1e-10,
+                     atol=1e-11).y.T
 
 
 def _frequency(t, y):
@@ -169,11 +160,6 @@ def check_4_3_1(t, x, params=None, show=True):
         [theta_m, theta_L, theta_m', theta_L'] (rad, rad/s) for the
         parameters ``params`` (default :data:`FLEX`): the torque u applied
         as a step at t = 0, everything at rest before.
-
-    Returns
-    -------
-    bool
-        True when the trajectory agrees with an independent integration.
     """
     title = "Problem 4.3-1"
     if not_done(title, t, x, what="the times t_flex and states x_flex of your run", show=show):
@@ -238,12 +224,6 @@ def check_4_3_2(runs, cycle=None, show=True):
         ``{0.1: (amplitude, period), 0.8: (amplitude, period)}``: the
         largest x1 on the settled cycle and its period (s), measured on
         your runs.
-
-    Returns
-    -------
-    bool
-        True when the runs agree with an independent integration, have
-        settled, and the measured cycle agrees with them.
     """
     title = "Problem 4.3-2"
     if not_done(title, runs, cycle, what="your runs and the cycle measured on them", show=show):
