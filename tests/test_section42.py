@@ -193,24 +193,25 @@ def test_minimum_time_dashboard(nb):
 
 # --- the library against the derivations ----------------------------------------------------
 
+def hermite(tau, T, start, end):
+    """The polynomial in tau with derivatives 0, 1, ... equal to ``start`` at 0 and ``end`` at T, solved here."""
+    c = sp.symbols(f"c0:{2 * len(start)}")
+    poly = sum(ci * tau**i for i, ci in enumerate(c))
+    conditions = [sp.Eq(sp.diff(poly, tau, k).subs(tau, at), value)
+                  for at, values in ((0, start), (T, end)) for k, value in enumerate(values)]
+    return sp.Poly(poly.subs(sp.solve(conditions, c)), tau)
+
+
 def test_library_polynomials_are_the_derived_ones():
-    # what the notebook derives in sympy, (4.2.6)-(4.2.7) and Problem 4.2-4, against ctlib.paths
-    tau, T = sp.symbols("tau T", positive=True)
-    for n in (4, 6):
-        c = sp.symbols(f"c0:{n}")
-        ends = sp.symbols(f"e0:{n}")
-        poly = sum(ci * tau**i for i, ci in enumerate(c))
-        conditions = [sp.Eq(sp.diff(poly, tau, k).subs(tau, at), ends[j * n // 2 + k])
-                      for j, at in enumerate((0, T)) for k in range(n // 2)]
-        solved = sp.solve(conditions, c)
-        numbers = dict(zip((T, *ends), np.random.default_rng(n).uniform(0.5, 2.0, n + 1)))
-        want = [float(solved[ci].subs(numbers)) for ci in c]
-        e = [numbers[x] for x in ends]
-        if n == 4:       # (q_k, v_k, q_k+1, v_k+1)
-            got = ctlib.paths.cubic_coefficients(numbers[T], e[0], e[2], e[1], e[3])
-        else:            # (q_0, v_0, a_0, q_1, v_1, a_1)
-            got = ctlib.paths.quintic_coefficients(numbers[T], e[0], e[3], e[1], e[4], e[2], e[5])
-        np.testing.assert_allclose(got, want, rtol=1e-12)
+    # the notebook's derivations, (4.2.6)-(4.2.7) and Problem 4.2-4, against ctlib.paths on numbers
+    tau = sp.Symbol("tau")
+    T, q0, q1, v0, v1, a0, a1 = np.random.default_rng(4).uniform(0.5, 2.0, 7)
+    want = hermite(tau, T, (q0, v0), (q1, v1)).all_coeffs()[::-1]
+    np.testing.assert_allclose(np.array(ctlib.paths.cubic_coefficients(T, q0, q1, v0, v1), float),
+                               np.array(want, float), rtol=1e-12)
+    want = hermite(tau, T, (q0, v0, a0), (q1, v1, a1)).all_coeffs()[::-1]
+    np.testing.assert_allclose(np.array(ctlib.paths.quintic_coefficients(T, q0, q1, v0, v1, a0, a1), float),
+                               np.array(want, float), rtol=1e-12)
 
 
 # --- exercise checks ------------------------------------------------------------------------
@@ -322,11 +323,9 @@ QUINTIC_SYMBOLS = sp.symbols("tau T q_0 q_1 v_0 v_1 a_0 a_1")
 
 def test_check_4_2_4(capsys):
     tau, T, q0, q1, v0, v1, a0, a1 = QUINTIC_SYMBOLS
-    coefficients = ctlib.paths.quintic_coefficients(T, q0, q1, v0, v1, a0, a1)
-    assert s42.check_4_2_4(sum(ck * tau**k for k, ck in enumerate(coefficients)))
+    assert s42.check_4_2_4(hermite(tau, T, (q0, v0, a0), (q1, v1, a1)).as_expr())
     capsys.readouterr()
-    cubic = ctlib.paths.cubic_coefficients(T, q0, q1, v0, v1)
-    assert not s42.check_4_2_4(sum(ck * tau**k for k, ck in enumerate(cubic)))
+    assert not s42.check_4_2_4(hermite(tau, T, (q0, v0), (q1, v1)).as_expr())
     out = capsys.readouterr().out
     assert "✓ q(T) = q_1" in out and "✗ q''(0) = a_0 fails" in out and "✗ q''(T) = a_1 fails" in out
     assert not s42.check_4_2_4(tau**6)
