@@ -69,9 +69,11 @@ def test_step_choices_divide_the_period():
     assert s43.step_choices(0.0025) == [0.0025]                     # no whole millisecond divides it
 
 
-def lib_run(arm):
+def lib_run(arm, loops=None):
     """A direct simulation of the sampled loop, with ctlib.simulate (what the dashboard must plot)."""
-    def run(T, T_R, kp, kv, t_final):
+    def run(T, T_R, kp, kv, t_final, loop="ours"):
+        if loops is not None:
+            loops.append(loop)
         ctl = ctlib.controllers.digital_computed_torque(arm, kp, kv)
         return ctlib.simulate(arm, ctl, REFERENCE_44, t_final, dt=T_R, Ts=T)
     return run
@@ -115,6 +117,11 @@ def test_digital_dashboard_plots_the_run_of_every_slider(nb, arm):
                 np.testing.assert_allclose(ys, getattr(direct, key)[::m, i], atol=1e-12)
     tau = ax_tau.get_lines()[0].get_ydata()
     assert np.all(tau[1:10] == tau[0])                                     # zero-order hold (m = 10)
+    loops = []
+    update_loops, _ = nb["digital_dashboard"](lib_run(arm, loops), sampled_poles)
+    update_loops(loop="ctlib")
+    update_loops()
+    assert loops == ["ctlib", "ours"]                                      # the loop menu reaches run
     assert "stable: |z| = " in update(T=0.05) and "unstable" not in update(T=0.05)
 
 
