@@ -43,6 +43,14 @@ def timed(update, **params):
     return text
 
 
+def test_the_module_holds_only_the_checks():
+    # the derivations and dashboards are the notebook's; nothing here computes an exercise's answer
+    assert set(s42.__all__) == {"PROBLEM_4_2_2", "check_4_2_1", "check_4_2_2", "check_4_2_2b", "check_4_2_3",
+                                "check_4_2_4", "check_4_2_4b"}
+    for name in ("cubic_system", "lfpb_conditions", "minimum_time_switch", "circle_tracing", "via_point_paths"):
+        assert not hasattr(s42, name), name
+
+
 # --- Example 4.2-1 ---------------------------------------------------------------------
 
 @pytest.mark.parametrize("center, radius, a1, a2, expected", [
