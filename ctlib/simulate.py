@@ -242,7 +242,7 @@ def _grid(t_final, dt, Ts):
         would end more than 0.5 % away from ``t_final`` (e.g. 1.3 s with
         dt = 0.2 s).  Closer than that, ``t_final`` is rounded to the grid
         as it always was (a circle period 2 pi with dt = 1e-3 ends at 6.283 s;
-        sweeps such as ``section45.stability_map`` use dt = Ts / k for any Ts).
+        sweeps such as the stability map of notebook 4.5 use dt = Ts / k for any Ts).
     """
     dt = _number(dt, "the step dt (in s)")
     t_final = _number(t_final, "t_final (the length of the run in s)")

@@ -54,9 +54,10 @@ class Setup:
 
 
 @functools.lru_cache(maxsize=None)
-def planar_arm(a1=1.0, a2=1.0):
-    """The two-link planar arm of the book (m1 = m2 = 1 kg, g = 9.8 m/s^2), links a1, a2 (m)."""
-    return arms.two_link_planar(a1=a1, a2=a2)
+def planar_arm(a1=1.0, a2=1.0, g=9.8):
+    """The two-link planar arm of the book (m1 = m2 = 1 kg), links a1, a2 (m), gravity g (m/s^2;
+    0 for an arm moving in a horizontal plane)."""
+    return arms.two_link_planar(a1=a1, a2=a2, g=g)
 
 
 @functools.lru_cache(maxsize=None)
@@ -131,12 +132,23 @@ def _problem_473():
 EXAMPLES_46_47 = {"4.6-2": _problem_462, "4.7": _section_47, "4.7-3": _problem_473}
 
 # ===================================================================== all
-EXAMPLES = {**EXAMPLES_42_43, **EXAMPLES_44, **EXAMPLES_45, **EXAMPLES_46_47}
+def _join(*blocks):
+    joined = {}
+    for block in blocks:
+        for number, build in block.items():
+            if number in joined:
+                raise ValueError(f"the set-up {number!r} is written twice in ctlib.course.setups")
+            joined[number] = build
+    return joined
+
+
+EXAMPLES = _join(EXAMPLES_42_43, EXAMPLES_44, EXAMPLES_45, EXAMPLES_46_47)
 
 
 @functools.lru_cache(maxsize=None)
 def example(number):
-    """The :class:`Setup` of the book's Example ``number`` (e.g. ``"4.4-1"``)."""
+    """The :class:`Setup` of the book's Example or Problem ``number`` (e.g. ``"4.4-1"``,
+    ``"4.6-2"``), or of a section's running example (``"4.7"``)."""
     try:
         build = EXAMPLES[number]
     except KeyError:
