@@ -308,7 +308,7 @@ def two_link_planar(m1=1.0, m2=1.0, a1=1.0, a2=1.0, g=9.8, fv=0.0, fd=0.0):
     Point masses m1, m2 at the distal ends of links of lengths a1, a2;
     theta1 from the horizontal x axis, theta2 relative to link 1; gravity
     along -y.  Its dynamics, derived here, equal the closed form printed in
-    Example 4.4-1 (with the misprint ``sin(theta2_dot)`` read as
+    Example 4.4-1 (where our copy, an OCR scan, reads ``sin(theta2_dot)`` for
     ``sin(theta2)``).  ``fv``, ``fd``: viscous and Coulomb friction of both
     joints (scalars or pairs), zero by default.
     """

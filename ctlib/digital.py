@@ -692,9 +692,9 @@ class DigitalPI:
         v_k = alpha v_{k-1} + k e_k + k(-1 + T/T_I) e_{k-1} + (1 - alpha) u_{k-1}
         u_k = sat(v_k)
 
-    This is eq. (7) with the book's misprinted indices corrected: it prints
-    ``e_{k+1}`` and ``u_{k+1}``, which a causal controller cannot use; eq. (5)
-    and the FORTRAN of Figure 4.5.9 both have ``e_{k-1}`` and ``u_{k-1}``.
+    This is eq. (7) with ``e_{k-1}`` and ``u_{k-1}``: our copy of (7) reads
+    ``e_{k+1}`` and ``u_{k+1}``, which a causal controller cannot use, while
+    eq. (5) and the FORTRAN of Figure 4.5.9 both have ``e_{k-1}`` and ``u_{k-1}``.
 
     ``alpha = 1`` is the position form (3): no protection, the integrator
     winds up while the input is saturated.  ``alpha = 0`` is the velocity

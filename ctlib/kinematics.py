@@ -149,7 +149,7 @@ def two_link_ik(x, y, a1, a2, elbow="down"):
 
     Notes
     -----
-    Misprint: eq. (3) is printed as C = (r^2 - a1^2 + a2^2) / (2 a1 a2).  The
+    Our copy of eq. (3) reads C = (r^2 - a1^2 + a2^2) / (2 a1 a2).  The
     law of cosines on the triangle formed by the base, the elbow and the hand
     gives r^2 = a1^2 + a2^2 + 2 a1 a2 cos(theta2), so the a2^2 term must carry
     a minus sign.  ``tests/test_kinematics.py`` evaluates the printed

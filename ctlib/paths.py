@@ -135,25 +135,34 @@ def _via_points(times, *columns, names):
 # Polynomial interpolation: cubic (4.2.3)-(4.2.7) and quintic (Problem 4.2-4)
 # ---------------------------------------------------------------------------
 
+def _numbers_only(who, *args):
+    """Refuse sympy expressions: solving these conditions symbolically is the lesson itself."""
+    if any(hasattr(a, "free_symbols") for a in args):
+        raise TypeError(f"{who} takes numbers (floats or arrays), not sympy expressions: the symbolic "
+                        "solution is derived in notebook 4.2 (and asked for in Problems 4.2-2 and 4.2-4)")
+
+
 def cubic_coefficients(T, q0, q1, qd0, qd1):
     """Coefficients a, b, c, d of the cubic (4.2.3) on one interval of length T, (4.2.7).
 
     They solve (4.2.6): q(0) = q0, q'(0) = qd0, q(T) = q1, q'(T) = qd1 for
-    q(tau) = a + b tau + c tau^2 + d tau^3, tau = t - t_k.  Plain arithmetic:
-    works on floats, arrays and sympy symbols.
+    q(tau) = a + b tau + c tau^2 + d tau^3, tau = t - t_k.  Works on floats
+    and arrays (one interval per element); sympy expressions are refused,
+    because the symbolic solution is the notebook's derivation.
 
     Notes
     -----
-    Misprint: (4.2.7) prints d = (2[q0 - q1] - T[qd0 + qd1]) / T^3.  Solving
+    Our copy of (4.2.7) reads d = (2[q0 - q1] - T[qd0 + qd1]) / T^3.  Solving
     (4.2.6) gives a plus sign in front of T.  The two agree only when
-    qd0 + qd1 = 0 (e.g. rest-to-rest), which hides the slip; with nonzero via
-    velocities the printed d misses the end point q(T) = q1 (see
+    qd0 + qd1 = 0 (e.g. rest-to-rest); with nonzero via velocities the
+    d of our copy misses the end point q(T) = q1 (see
     ``test_printed_cubic_d_misses_the_end_point`` in tests/test_paths.py).
     """
+    _numbers_only("cubic_coefficients", T, q0, q1, qd0, qd1)
     a = q0
     b = qd0
     c = (3 * (q1 - q0) - T * (2 * qd0 + qd1)) / T**2
-    d = (2 * (q0 - q1) + T * (qd0 + qd1)) / T**3     # "+ T": the printed "- T" is a misprint
+    d = (2 * (q0 - q1) + T * (qd0 + qd1)) / T**3     # "+ T": our copy reads "- T" (see Notes)
     return a, b, c, d
 
 
@@ -163,9 +172,10 @@ def quintic_coefficients(T, q0, q1, qd0, qd1, qdd0, qdd1):
     q(tau) = c0 + c1 tau + ... + c5 tau^5 on [0, T] with q, q', q'' equal to
     (q0, qd0, qdd0) at tau = 0 and (q1, qd1, qdd1) at tau = T.  Solving the
     6 x 6 analogue of (4.2.6) (done with sympy in the tests) gives the
-    formulas below, with h = q1 - q0.  Works on floats, arrays and sympy
-    symbols.
+    formulas below, with h = q1 - q0.  Works on floats and arrays; sympy
+    expressions are refused (the symbolic solution is Problem 4.2-4).
     """
+    _numbers_only("quintic_coefficients", T, q0, q1, qd0, qd1, qdd0, qdd1)
     h = q1 - q0
     c0 = q0
     c1 = qd0

@@ -135,8 +135,18 @@ def test_cubic_coefficients_solve_4_2_6():
     T, q0, q1, v0, v1 = sp.symbols("T q0 q1 v0 v1", positive=True)
     M = sp.Matrix([[1, 0, 0, 0], [0, 1, 0, 0], [1, T, T**2, T**3], [0, 1, 2 * T, 3 * T**2]])
     solved = M.LUsolve(sp.Matrix([q0, v0, q1, v1]))
-    ours = cubic_coefficients(T, q0, q1, v0, v1)
-    assert all(sp.simplify(s - o) == 0 for s, o in zip(solved, ours))
+    values = dict(zip((T, q0, q1, v0, v1), np.random.default_rng(1).uniform(0.5, 2.0, 5)))
+    ours = cubic_coefficients(*(values[s] for s in (T, q0, q1, v0, v1)))
+    np.testing.assert_allclose([float(x.subs(values)) for x in solved], ours, rtol=1e-12)
+
+
+def test_the_coefficients_refuse_symbols():
+    sp = pytest.importorskip("sympy")
+    T = sp.Symbol("T")
+    with pytest.raises(TypeError, match="cubic_coefficients takes numbers.*Problems 4.2-2 and 4.2-4"):
+        cubic_coefficients(T, 0.0, 1.0, 0.0, 0.0)
+    with pytest.raises(TypeError, match="quintic_coefficients takes numbers"):
+        quintic_coefficients(2.0, 0.0, sp.Symbol("q1"), 0.0, 0.0, 0.0, 0.0)
 
 
 def printed_cubic_d(T, q0, q1, v0, v1):
@@ -178,8 +188,9 @@ def test_quintic_coefficients_solve_the_six_conditions():
     conditions = [p.subs(tau, 0) - q0, p.diff(tau).subs(tau, 0) - v0, p.diff(tau, 2).subs(tau, 0) - a0,
                   p.subs(tau, T) - q1, p.diff(tau).subs(tau, T) - v1, p.diff(tau, 2).subs(tau, T) - a1]
     solved = sp.solve(conditions, c)
-    ours = quintic_coefficients(T, q0, q1, v0, v1, a0, a1)
-    assert all(sp.simplify(solved[cj] - o) == 0 for cj, o in zip(c, ours))
+    values = dict(zip((T, q0, q1, v0, v1, a0, a1), np.random.default_rng(2).uniform(0.5, 2.0, 7)))
+    ours = quintic_coefficients(*(values[s] for s in (T, q0, q1, v0, v1, a0, a1)))
+    np.testing.assert_allclose([float(solved[cj].subs(values)) for cj in c], ours, rtol=1e-10)
 
 
 # --- LFPB (4.2.8)-(4.2.9) --------------------------------------------------------------
