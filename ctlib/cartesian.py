@@ -58,7 +58,7 @@ from .kinematics import orientation_error, rotation_about
 __all__ = ["SingularityWarning", "StackedPath", "cartesian_law_controller",
            "cartesian_computed_torque", "approximate_cartesian_computed_torque",
            "cartesian_pd_gravity", "stack_paths", "cartesian_image", "task_error",
-           "simulate_cartesian", "condition_numbers", "reach_message", "LAWS"]
+           "simulate_cartesian", "condition_numbers", "cartesian_outputs", "reach_message", "LAWS"]
 
 #: Control laws: name -> (equation, short description).
 LAWS = {"ct": ("(4.7.10)", "Cartesian computed torque"),
@@ -218,8 +218,15 @@ def condition_numbers(model, q):
         return np.where(s[..., -1] > 0, s[..., 0] / s[..., -1], np.inf)
 
 
-def _finisher(model, cond_warn, warn, orientation):
-    """What a Cartesian run adds to its result: y, y', cond(J), the task error, warnings."""
+def cartesian_outputs(model, cond_warn, warn=True, orientation=None):
+    """What a Cartesian run adds to its result: y, y', cond(J), the task error, warnings.
+
+    Returns ``finish(res, plant)``, for ``Controller(..., options={"finish": finish})``:
+    it sets ``res.y = h(q)``, ``res.yd = J(q) q'``, ``res.cond`` (cond J along the
+    run, with ``model``'s J), ``res.task_error`` (for an (x, y, phi) output, with
+    ``orientation`` "sin" or "angle", (4.7.19)) and a warning the first time
+    cond J exceeds ``cond_warn``.
+    """
     def finish(res, plant):
         res.y = plant.fk(res.q)
         res.yd = np.einsum("kij,kj->ki", plant.jacobian(res.q), res.qd)
@@ -306,7 +313,7 @@ def cartesian_law_controller(model, law, kp, kv, ki=0.0, damping=0.0, orientatio
     else:
         fn, p = laws.cartesian_pd_gravity, [kp, kv, [form == "transpose", ori], theta]
         extra = ", J^T" if form == "transpose" else ", C_hat = I as printed"
-    finish = _finisher(model, cond_warn, warn, orientation)
+    finish = cartesian_outputs(model, cond_warn, warn, orientation)
     return Controller(fn, np.concatenate([np.asarray(x, float).ravel() for x in p]),
                       state=m, task_space=True, model=model,
                       name=f"{LAWS[law][1]} {LAWS[law][0]}{extra}",

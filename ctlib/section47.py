@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -53,22 +52,6 @@ def center_configuration():
     return np.array(kinematics.two_link_ik(2.0, 1.0, *ARM_LENGTHS))
 
 
-def _outputs(model, cond_warn, warn):
-    """What a Cartesian run adds to its result: y, y', cond(J) and a warning near singularities."""
-    def finish(res, plant):
-        res.y = plant.fk(res.q)
-        res.yd = np.einsum("kij,kj->ki", plant.jacobian(res.q), res.qd)
-        res.cond = cartesian.condition_numbers(model, res.q)
-        over = np.flatnonzero(~(res.cond <= cond_warn))
-        if over.size:
-            i = int(over[0])
-            text = f"J nearly singular: cond(J) = {res.cond[i]:.3g} > {cond_warn:g} at t = {res.t[i]:.3g} s"
-            res.warnings.append(text)
-            if warn:
-                warnings.warn(cartesian.SingularityWarning(text), stacklevel=4)
-    return finish
-
-
 def run(law, params, path=None, x0=None, t_final=T_CIRCLE, dt=0.005, plant=None, model=None,
         jit=True, warn=False, cond_warn=100.0, label=None):
     """Run a Cartesian law of the notebook along a task-space path: one :func:`ctlib.simulate` call.
@@ -83,7 +66,7 @@ def run(law, params, path=None, x0=None, t_final=T_CIRCLE, dt=0.005, plant=None,
     model = model or example("4.7").arm
     path = path or circle_421()
     ctl = Controller(law, params, task_space=True, model=model, name=label or law.__name__,
-                     options={"finish": _outputs(model, cond_warn, warn),
+                     options={"finish": cartesian.cartesian_outputs(model, cond_warn, warn),
                               "on_linalg_error": " (J is singular: J^-1 does not exist)"})
     return simulate(plant or model, ctl, path, t_final, dt=dt,
                     x0=start_state(path) if x0 is None else x0, jit=jit)
