@@ -1,4 +1,4 @@
-"""Tests of ctlib.section44: set-ups, measurements, the motor and shaft plants, dashboards, checks.
+"""Tests of ctlib.section44: the motor and shaft plants, figures, dashboards and checks.
 
 Numbers are checked against independent computations (closed-form solutions,
 python-control, numpy roots, ctlib's built-in laws of Table 4.4.1 run by the
@@ -20,8 +20,9 @@ import ctlib  # noqa: E402
 from ctlib import controllers as ctl  # noqa: E402
 from ctlib import section44 as s44  # noqa: E402
 from ctlib.controllers import Controller  # noqa: E402
+from ctlib.course import setups  # noqa: E402
 
-ARM = s44.example_arm()
+ARM = setups.example("4.4-1").arm
 inverse_dynamics, G_of = ARM.jit.inverse_dynamics, ARM.jit.G
 
 
@@ -83,7 +84,7 @@ def arm():
 
 @pytest.fixture(scope="module")
 def ref():
-    return s44.example_reference()
+    return setups.example("4.4-1").reference
 
 
 @pytest.fixture(autouse=True)
@@ -94,31 +95,13 @@ def _close_figures():
 
 
 # ---------------------------------------------------------------------------
-# Set-up helpers
+# Set-up and laws
 # ---------------------------------------------------------------------------
-@pytest.mark.parametrize("seed", range(6))
-def test_routh_first_column_agrees_with_numpy_roots(seed):
-    rng = np.random.default_rng(seed)
-    coeffs = [1.0, *rng.uniform(0.1, 30.0, 3)]
-    column = [float(x) for x in s44.routh_conditions(coeffs)]
-    stable_routh = all(c > 0 for c in column)
-    stable_roots = np.roots(coeffs).real.max() < 0
-    assert stable_routh == stable_roots
-
-
-def test_routh_boundary_of_pid_is_kp_kv():
-    kp, kv, ki = sp.symbols("k_p k_v k_i", positive=True)
-    column = s44.routh_conditions([1, kv, kp, ki])
-    assert sp.simplify(column[2] - (kp * kv - ki) / kv) == 0
-    # at k_i = k_p k_v the roots sit on the imaginary axis (independent: numpy)
-    assert abs(np.roots([1, 20, 100, 2000]).real.max()) < 1e-9
-
-
-def test_routh_boundary_of_pid_is_kp_kv():
-    kp, kv, ki = sp.symbols("k_p k_v k_i", positive=True)
-    column = s44.routh_conditions([1, kv, kp, ki])
-    assert sp.simplify(column[2] - (kp * kv - ki) / kv) == 0
-    assert abs(np.roots([1, 20, 100, 2000]).real.max()) < 1e-9      # on the axis at k_i = k_p k_v
+def test_setup_is_example_441(arm, ref):
+    ex = setups.example("4.4-1")
+    assert ex.gains == ctl.critical_gains(10.0) == (100.0, 20.0)
+    assert ex.arm is setups.planar_arm() and ex.reference is setups.sinusoid_441()
+    assert np.allclose(ref(0.5)[0], [0.1, 0.0]) and np.allclose(ex.x0, 0.0)
 
 
 def test_polar_arm_mass_matrix():
@@ -144,27 +127,23 @@ def test_notebook_laws_equal_the_builtin_laws(arm, ref):
 
 
 # ---------------------------------------------------------------------------
-# Measurements along a run
+# What the notebook measures, computed here independently
 # ---------------------------------------------------------------------------
-def test_linear_error_response(arm, ref):
-    for ctl_, ki in ((ctl.computed_torque(arm, 100.0, 20.0), 0.0),
-                     (ctl.computed_torque(arm, 100.0, 20.0, 500.0), 500.0)):
-        r = ctlib.simulate(arm, ctl_, ref, 6.0, tau_d=[1.0, 1.0])
-        lin = s44.linear_error_response(arm, r, [1.0, 1.0], 100.0, 20.0, ki)
-        assert np.abs(lin - r.e).max() < 1e-6
-
-
-def test_classical_static_offset_solves_the_balance(arm):
-    kp = 625.0
-    e = s44.classical_static_offset(arm, kp)
-    assert np.allclose(kp * e, arm.G(-e), rtol=1e-12)
-    assert np.all(e > 0) and np.all(e < np.array([29.4, 9.8]) / kp)
-    q_d = np.array([0.3, 0.2])
-    e = s44.classical_static_offset(arm, kp, q_d)
-    assert np.allclose(kp * e, arm.G(q_d - e), rtol=1e-12)
-    # and the compiled simulator settles there (set point, classical PD)
-    r = ctlib.simulate(arm, ctl.independent_joint(kp, 50.0), ctlib.paths.constant(q_d), 6.0)
-    assert np.allclose(r.e[-1], e, atol=1e-7)
+def test_classical_pd_settles_at_the_gravity_offset(arm, ref):
+    """Classical PD holds the arm against gravity: k_p e = G(q_d - e) at rest (Example 4.4-4)."""
+    kp = 2500.0
+    for q_d in (np.zeros(2), np.array([0.3, 0.2])):
+        e = np.zeros(2)
+        for _ in range(50):                                  # fixed point of e = G(q_d - e) / k_p
+            e = arm.G(q_d - e) / kp
+        assert np.allclose(kp * e, arm.G(q_d - e), rtol=1e-12)
+        assert np.all(np.abs(e) < np.array([29.4, 9.8]) / kp)
+        r = ctlib.simulate(arm, ctl.independent_joint(kp, 50.0), ctlib.paths.constant(q_d), 6.0)
+        assert np.allclose(r.e[-1], e, atol=1e-7)
+    r = ctlib.simulate(arm, ctl.independent_joint(kp, 100.0), ref, 6.0)
+    assert math.isclose(np.abs(r.tau[:, 1]).max(), 250.0, rel_tol=1e-9)     # k_p e_2(0) at t = 0
+    last = r.t >= r.t[-1] - 2.0
+    assert np.allclose(r.e[last][:-1].mean(axis=0), arm.G(-e) / kp, rtol=0.02)  # the DC value
 
 
 def test_lyapunov_decreases_and_balances(arm):
@@ -173,15 +152,9 @@ def test_lyapunov_decreases_and_balances(arm):
     V = arm.kinetic_energy(r.q, r.qd) + 0.5 * 100.0 * np.sum(r.e**2, axis=1)      # Theorem 4.4-1, (3)
     assert math.isclose(V[0], 0.5 * 100 * (0.6**2 + 0.4**2))
     assert np.all(np.diff(V) <= 1e-9 * V[0])
-    assert np.abs(V[0] - V - s44.dissipated_energy(r, 20.0)).max() < 1e-5 * V[0]
-
-
-def test_torque_stats_and_mean_over_period(arm, ref):
-    r = ctlib.simulate(arm, ctl.independent_joint(2500.0, 100.0), ref, 6.0)
-    peak, peak_ss, rms = s44.torque_stats(r)
-    assert math.isclose(peak[1], 250.0, rel_tol=1e-9)        # k_p e_2(0) at t = 0
-    assert np.all(peak_ss < peak) and np.all(rms <= peak_ss)
-    assert np.allclose(s44.mean_over_period(r), s44.classical_static_offset(arm, 2500.0), rtol=0.02)
+    power = 20.0 * np.sum(r.qd**2, axis=1)
+    lost = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(r.t))])
+    assert np.abs(V[0] - V - lost).max() < 1e-4 * V[0]
 
 
 # ---------------------------------------------------------------------------
@@ -244,16 +217,12 @@ def test_classical_motor_law_places_the_designed_poles():
     def classical(q, qd, eps, q_d, qd_d, qdd_d, r_):
         return r_ / m.K_M * ((J * kv - B) * (qd_d - qd) + J * (kp * (q_d - q) + ki * eps))
 
-    light = s44.example_arm(m1=1e-9, m2=1e-9, g=0.0)
-    s44._ARM_CACHE["base"], saved = light, s44._ARM_CACHE["base"]
-    try:
-        res = s44.simulate_motor_arm(classical, r=r, t_final=2.0, dt=5e-3)
-    finally:
-        s44._ARM_CACHE["base"] = saved
+    light = setups.planar_arm().with_params(m1=1e-9, m2=1e-9, g=0.0)
+    res = s44.simulate_motor_arm(classical, r=r, t_final=2.0, dt=5e-3, arm=light)
     A = np.array([[0, 1, 0], [-kp, -kv, ki], [-1, 0, 0]])
     Bm = np.array([[0, 0], [kp, kv - B / J], [1, 0]])
     sys_ = control.ss(A, Bm, [[1, 0, 0]], [[0, 0]])
-    q_d, qd_d, _ = s44.example_reference()(res.t)
+    q_d, qd_d, _ = setups.sinusoid_441()(res.t)
     for j in range(2):
         out = control.forced_response(sys_, res.t, np.stack([q_d[:, j], qd_d[:, j]]), X0=[0, 0, 0])
         assert np.abs(res.q[:, j] - out.outputs).max() < 2e-4
@@ -317,18 +286,17 @@ def _inside(fig, legend_owner):
     return any(b.overlaps(ax.get_window_extent(r)) for b in boxes for ax in fig.axes)
 
 
-def test_figures(arm, ref):
+def test_figure_runs(arm, ref):
     r = ctlib.simulate(arm, ctl.computed_torque(arm, 100.0, 20.0), ref, 2.0)
     fig = s44.figure_runs({"a": r, "b": r}, title="t")
     assert len(fig.axes) == 4
     x, y = fig.axes[0].get_lines()[1].get_data()
-    assert np.allclose(y, r.e[s44._thin(r.t), 1])
+    assert np.allclose(y, r.e[:, 1]) and fig.axes[2].get_ylabel() == "torque (N m)"
     assert not _inside(fig, [ax.get_legend() for ax in fig.axes if ax.get_legend()])
-    fig = s44.figure_example_441(r)
-    assert len(fig.axes) == 3
+    fig = s44.figure_runs({"a": r}, what=("q", "e", "tau"), after=1.0)
+    x, y = fig.axes[1].get_lines()[0].get_data()
+    assert x[0] >= 1.0 and np.allclose(y, r.e[r.t >= 1.0, 0])
     assert not _inside(fig, [ax.get_legend() for ax in fig.axes if ax.get_legend()])
-    fig, axes = s44.subplots(1, 2)
-    assert len(axes) == 2
 
 
 def test_routh_dashboard_moves_every_slider(arm, ref):
@@ -418,8 +386,6 @@ def test_head_to_head_flags_and_limits():
     assert any(line.get_visible() for line in dash.fig.axes[1].get_lines()[2:])
     text = dash.refresh(controller="PID CT", omega_n=2.0, ki=5000.0, torque_limit=200.0)
     assert "diverged at t =" in text and dash.error is None
-    with pytest.raises(ValueError, match="controller must be one of"):
-        s44.head_to_head_run(NB_LAWS, "LQR")
 
 
 def test_head_to_head_standard_case_timing():
@@ -566,7 +532,7 @@ def test_check_4_4_12(capsys):
     assert "look again" in capsys.readouterr().out
     assert not s44.check_4_4_12({1e3: 0.294, 1e4: vals[1e4], "link_sensing_stable": False})
     out = capsys.readouterr().out
-    assert "k = 1000: 0.294 rad is not within 3 %" in out and f"{vals[1e3]:.4g}" not in out
+    assert "k = 1000: mean e_1 = 0.294 rad is not within 3 %" in out and f"{vals[1e3]:.4g}" not in out
 
 
 def test_check_4_4_13(capsys):
