@@ -1,20 +1,14 @@
 # ctlib/section44.py - Section 4.4: the plants of the Problems, figures, dashboards and checks
-"""The machinery of notebook ``4.4-computed-torque.ipynb`` that is not lesson content.
+"""What notebook ``4.4-computed-torque.ipynb`` runs on; the lesson itself is in the notebook.
 
-The derivations of Section 4.4, the laws of Table 4.4.1 and the measurements
-made on the runs are written in the notebook; the arm and reference of
-Example 4.4-1 are ``ctlib.course.setups.example("4.4-1")``.  This module holds
-what the notebook runs on:
-
-* the polar arm of Problem 4.4-13 (:func:`polar_arm_model`);
-* the plants that are not a rigid arm: the arm with DC motors of Problems
-  4.4-8..11 (:class:`Motor`, :func:`simulate_motor_arm`) and the arm driven
-  through flexible shafts of Problem 4.4-12 (:class:`Shaft`,
-  :func:`flexible_joint_poles`, :func:`simulate_flexible_arm`), both run by
-  :func:`ctlib.simulate` on the arm of the set-up;
-* :func:`figure_runs` and the two dashboards, :func:`routh_dashboard` and
-  :func:`head_to_head_dashboard`, which run the laws the notebook defines;
-* the checks ``check_4_4_1`` ... ``check_4_4_13`` (``ctlib.exercises.check_4_4_N``).
+The derivations, the laws of Table 4.4.1 and the measurements are notebook
+cells; Example 4.4-1's arm and path are ``ctlib.course.setups.example("4.4-1")``.
+Here: the polar arm of Problem 4.4-13 (:func:`polar_arm_model`), the plants
+of Problems 4.4-8..12 (DC motors: :class:`Motor`, :func:`simulate_motor_arm`;
+flexible shafts: :class:`Shaft`, :func:`flexible_joint_poles`,
+:func:`simulate_flexible_arm`), :func:`figure_runs`, the two dashboards
+(:func:`routh_dashboard`, :func:`head_to_head_dashboard`) that run the
+notebook's laws, and the checks ``check_4_4_1`` ... ``check_4_4_13``.
 """
 from __future__ import annotations
 
@@ -32,14 +26,9 @@ from .course.dashboards import Dashboard
 from .course.setups import planar_arm, sinusoid_441
 from .simulate import simulate
 
-__all__ = [
-    "polar_arm_model",
-    "Motor", "simulate_motor_arm", "Shaft", "flexible_joint_poles", "simulate_flexible_arm",
-    "figure_runs", "routh_dashboard", "head_to_head_dashboard", "NO_LIMIT", "J_CLASSICAL", "E_FLOOR",
-    "check_4_4_1", "check_4_4_2", "check_4_4_3", "check_4_4_4", "check_4_4_5", "check_4_4_6",
-    "check_4_4_7", "check_4_4_8", "check_4_4_9", "check_4_4_10", "check_4_4_11",
-    "check_4_4_12", "check_4_4_13",
-]
+__all__ = ["polar_arm_model", "Motor", "simulate_motor_arm", "Shaft", "flexible_joint_poles", "simulate_flexible_arm",
+           "figure_runs", "routh_dashboard", "head_to_head_dashboard", "NO_LIMIT", "J_CLASSICAL", "E_FLOOR",
+           *(f"check_4_4_{k}" for k in range(1, 14))]
 
 
 def _sympy():
@@ -47,11 +36,15 @@ def _sympy():
     return sp
 
 
-# ==========================================================================
-# The polar arm of Problem 4.4-13
-# ==========================================================================
+# ----------------------------------- The polar arm of Problem 4.4-13
 @functools.lru_cache(maxsize=None)
-def _polar_model():
+def polar_arm_model():
+    """Closed-form dynamics of the two-link polar arm (Problem 4.4-13), from :mod:`ctlib.symbolic`.
+
+    A dict with ``M``, ``V`` (= C q'), ``G``, ``F`` (viscous + Coulomb, with an
+    opaque ``sgn``), ``N = V + F + G``, the symbols ``q``, ``qd``, ``qdd_d``,
+    the parameters by name (``m1``, ``m2``, ``g``, ``fv1`` ...) and ``m2_hat``.
+    """
     sp = _sympy()
     dyn = arms.two_link_polar().symbolic
     sgn = sp.Function("sgn")          # an opaque sign, so that sympy does not split cases
@@ -63,19 +56,7 @@ def _polar_model():
                 m2_hat=sp.Symbol("m2_hat", positive=True), **{p.name: p for p in dyn.params})
 
 
-def polar_arm_model():
-    """Closed-form dynamics of the two-link polar arm (Problem 4.4-13), from :mod:`ctlib.symbolic`.
-
-    A dict with ``M``, ``V`` (= C q'), ``G``, ``F`` (viscous + Coulomb, with an
-    opaque ``sgn``), ``N = V + F + G``, the symbols ``q``, ``qd``, ``qdd_d``,
-    the parameters by name (``m1``, ``m2``, ``g``, ``fv1`` ...) and ``m2_hat``.
-    """
-    return dict(_polar_model())
-
-
-# ==========================================================================
-# Problems 4.4-8 .. 4.4-11: the arm with DC-motor actuators
-# ==========================================================================
+# ----------------------------------- Problems 4.4-8 .. 4.4-11: the arm with DC-motor actuators
 @dataclass(frozen=True)
 class Motor:
     """Armature-controlled DC motor of each joint (Section 3.6; Problem 4.4-8).
@@ -113,29 +94,22 @@ class Motor:
 def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=1e-2, motor=None, x0=None, arm=None):
     """The arm of Example 4.4-1 driven by DC motors through gears of ratio ``r`` (Problem 4.4-8).
 
-    In joint coordinates ``(M(q) + j I) q'' + b q' + N(q, q') = (K_M/r) v`` with
-    ``j = J_m/r^2``, ``b = B/r^2``.  :func:`ctlib.simulate` runs the rigid arm
-    ``M q'' + N = tau``; the motors in front of it deliver
-    ``tau = M (M + j I)^-1 ((K_M/r) v - b q') + j (M + j I)^-1 N``, which turns
-    the arm's equation into the one above.
+    In joint coordinates ``(M(q) + j I) q'' + b q' + N(q, q') = (K_M/r) v``, ``j = J_m/r^2``,
+    ``b = B/r^2``.  :func:`ctlib.simulate` runs the rigid arm ``M q'' + N = tau``
+    behind motors that deliver ``tau = M (M + j I)^-1 ((K_M/r) v - b q') + j (M + j I)^-1 N``,
+    which turns the arm's equation into the one above.
 
     Parameters
     ----------
     law : callable
-        ``v = law(q, qd, eps, q_d, qd_d, qdd_d, r)``: the armature voltages (V);
-        ``eps`` is the integral of q_d - q.  Plain numpy, run as Python.
-    r : float
-        Gear ratio, 0 < r <= 1.
-    t_final, dt : float
-        Run length and Runge-Kutta step (s); 10 ms is ample at k_p = 100, k_v = 20.
+        ``v = law(q, qd, eps, q_d, qd_d, qdd_d, r)``, the armature voltages (V); ``eps`` is the
+        integral of q_d - q.  Plain numpy, run as Python.
+    r, t_final, dt : float
+        Gear ratio (0 < r <= 1), run length and Runge-Kutta step (s; 10 ms is ample here).
     motor, x0, arm
-        The :class:`Motor` (default), start [q, q'] (default rest at 0), rigid
-        arm (default ``ctlib.course.setups.planar_arm()``).
+        :class:`Motor`, start [q, q'] (rest at 0) and rigid arm (``setups.planar_arm()``).
 
-    Returns
-    -------
-    ctlib.SimulationResult
-        ``tau`` holds the torques the motors deliver to the links.
+    Returns the ctlib.SimulationResult; its ``tau`` is what the motors deliver to the links.
     """
     motor = Motor() if motor is None else motor
     arm = planar_arm() if arm is None else arm
@@ -179,9 +153,7 @@ def _motor_error(kind, r, ki=0.0):
     return float(simulate_motor_arm(law, r).max_error(1.0))
 
 
-# ==========================================================================
-# Problem 4.4-12: the arm driven through flexible shafts
-# ==========================================================================
+# ----------------------------------- Problem 4.4-12: the arm driven through flexible shafts
 @dataclass(frozen=True)
 class Shaft:
     """Motor inertia and flexible coupling of each joint (Example 3.6.1; Problem 4.4-12).
@@ -193,10 +165,6 @@ class Shaft:
 
     J_m: float = 0.1
     b: float = 0.5
-
-    def resonance(self, k, J_link):
-        """omega_r of (4.4.23) for motor + shaft + link: sqrt(k (1/J_m + 1/J_link)) (rad/s)."""
-        return np.sqrt(np.asarray(k, float) * (1.0 / self.J_m + 1.0 / np.asarray(J_link, float)))
 
 
 def flexible_joint_poles(k, J_link, kp=100.0, kv=20.0, sensor="motor", shaft=None):
@@ -228,7 +196,7 @@ def _flexible_law(arm):
     def rigid_ct_through_shafts(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):
         kp, kv, k, b, jm, link = p[0], p[1], p[2], p[3], p[4], p[5]
         n = q.shape[0]
-        th, thd = z[:n], z[n:]
+        th, thd = z[:n], z[n:]                   # motor angles and rates
         x = th + link * (q - th)                 # what the controller measures
         xd = thd + link * (qd - thd)
         a = qdd_d + kv * (qd_d - xd) + kp * (q_d - x)
@@ -243,31 +211,22 @@ def _flexible_law(arm):
 
 def simulate_flexible_arm(stiffness, kp=100.0, kv=20.0, t_final=1.5, dt=2e-3, shaft=None,
                           sensor="motor"):
-    """CT control designed for a rigid arm, applied through flexible shafts (Problem 4.4-12).
+    """CT designed for a rigid arm, applied through flexible shafts (:class:`Shaft`; Problem 4.4-12).
 
-    Each motor drives its link through a shaft (see :class:`Shaft`).  The
-    controller believes motor and link rigidly joined and applies
-    ``u = (M(x) + J_m I)(qdd_d + k_v (qd_d - x') + k_p (q_d - x)) + N(x, x')``,
-    with x the motor angles (``sensor="motor"``) or the link angles
-    (``"link"``).  The motor angles are the law's state, integrated with the
-    arm from rest at q = 0, shafts relaxed; 2 ms resolves k up to 1e4 N m/rad.
-
-    Returns
-    -------
-    ctlib.SimulationResult
-        ``e`` is the link error q_d - q; ``z`` the motor angles and rates.
+    The controller believes motor and link rigidly joined and applies
+    ``u = (M(x) + J_m I)(qdd_d + k_v (qd_d - x') + k_p (q_d - x)) + N(x, x')``, x the motor
+    (``sensor="motor"``) or link angles.  The motor angles and rates are the law's state ``z``,
+    integrated with the arm from rest at q = 0; 2 ms resolves k up to 1e4 N m/rad.
+    Returns the ctlib.SimulationResult (``e`` is the link error).
     """
-    if sensor not in ("motor", "link"):
-        raise ValueError(f"sensor must be 'motor' or 'link', not {sensor!r}")
+    flexible_joint_poles(1.0, 1.0, sensor=sensor)          # checks the sensor's name
     shaft = Shaft() if shaft is None else shaft
     p = [kp, kv, float(stiffness), shaft.b, shaft.J_m, 1.0 if sensor == "link" else 0.0]
-    arm = planar_arm()
-    return simulate(arm, Controller(_flexible_law(arm), p, state=4), sinusoid_441(), t_final, dt=dt)
+    return simulate(planar_arm(), Controller(_flexible_law(planar_arm()), p, state=4), sinusoid_441(), t_final,
+                    dt=dt)
 
 
-# ==========================================================================
-# Figures and dashboards
-# ==========================================================================
+# ----------------------------------- Figures and dashboards
 def figure_runs(runs, what=("e", "tau"), title=None, after=None):
     """One column per run (a dict label -> SimulationResult), one row per quantity of
     :data:`ctlib.course.figures.ROWS`; ``after`` (s) hides the start-up transient.
@@ -381,24 +340,19 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         late = res.tau[res.t >= min(after, res.t[-1])]
         figures.fit_limits(ax_t, [0.0, t_final], [late, [torque_limit, -torque_limit] if limited else []],
                            pad=0.12)
-        notes = []
-        if controller == "PID CT" and ki >= kp * kv:
-            notes.append(f"unstable: k_i = {ki:g} >= k_p k_v = {kp * kv:g} (Routh, 4.4.42)")
+        notes = [f"unstable: k_i = {ki:g} >= k_p k_v = {kp * kv:g} (Routh, 4.4.42)"] * (
+            controller == "PID CT" and ki >= kp * kv)
         if controller == "classical PID" and ki >= kp * kv / J_CLASSICAL:
             notes.append(f"unstable by Routh (4.4.62) with J = M_11 = {J_CLASSICAL:.3g} kg m^2: "
                          f"k_i = {ki:g} >= k_v k_p / J = {kp * kv / J_CLASSICAL:.4g}")
-        if not res.ok:
-            notes.append(res.status)
-        head = f"{controller}, omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})"
-        if "PID" in controller:
-            head += f", k_i = {ki:g}"
+        notes += [] if res.ok else [res.status]
+        head = f"{controller}, omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})" + (
+            f", k_i = {ki:g}" if "PID" in controller else "")
         ax_e.set_title("; ".join(notes) or head, fontsize=9, color="tab:red" if notes else "black")
         later = min(2.0, res.t[-1])
-        text = (f"{head}: max |e| = {res.max_error():.3g} rad, max |e| (t >= 2 s) = "
-                f"{res.max_error(later):.3g} rad, RMS e (t >= 2 s) = {res.rms_error(later):.3g} "
-                f"rad, peak |tau| = {res.peak_torque():.3g} N m (torque axis drawn from "
-                f"t = {after:g} s)")
-        return text + "".join(f"\n⚠ {n}" for n in notes)
+        return (f"{head}: max |e| = {res.max_error():.3g} rad, max |e| (t >= 2 s) = {res.max_error(later):.3g} "
+                f"rad, RMS e (t >= 2 s) = {res.rms_error(later):.3g} rad, peak |tau| = {res.peak_torque():.3g} "
+                f"N m (torque axis drawn from t = {after:g} s)" + "".join(f"\n⚠ {n}" for n in notes))
 
     return Dashboard(update, fig, controller=list(laws),
                      omega_n=(10.0, 2.0, 60.0, 1.0), ki=(500.0, 0.0, 5000.0, 50.0),
@@ -406,214 +360,150 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
                      disturbance=(0.0, 0.0, 5.0, 0.1), torque_limit=(NO_LIMIT, 5.0, NO_LIMIT, 5.0))
 
 
-# ==========================================================================
-# Exercise checks (contract: ctlib.course.checks)
-# ==========================================================================
-_ALIASES = {"k_p": "kp", "kp": "kp", "K_p": "kp", "k_v": "kv", "kv": "kv", "K_v": "kv",
-            "k_i": "ki", "ki": "ki", "K_i": "ki", "s": "s", "J": "J", "B": "B",
-            "omega": "w", "w": "w", "ω": "w"}
+# ----------------------------------- Exercise checks (contract: ctlib.course.checks)
+_ALIASES = {"k_p": "kp", "kp": "kp", "K_p": "kp", "k_v": "kv", "kv": "kv", "K_v": "kv", "k_i": "ki", "ki": "ki",
+            "K_i": "ki", "s": "s", "J": "J", "B": "B", "omega": "w", "w": "w", "ω": "w"}
 
 
 def _by_name(expr, allowed):
-    """A sympy expression with its free symbols replaced by canonical ones (by name), and the unknown names."""
+    """``expr`` with its symbols replaced by canonical ones (by name); the unknown names; the symbols."""
     sp = _sympy()
     expr = sp.sympify(expr)
     canon = {name: sp.Symbol(name, positive=True) for name in set(_ALIASES.values())}
-    subs, unknown = {}, []
-    for sym in expr.free_symbols:
-        key = _ALIASES.get(sym.name)
-        if key is None or key not in allowed:
-            unknown.append(sym.name)
-        else:
-            subs[sym] = canon[key]
-    return expr.xreplace(subs), sorted(unknown), canon
+    unknown = sorted(s.name for s in expr.free_symbols if _ALIASES.get(s.name) not in allowed)
+    return expr.xreplace({s: canon[_ALIASES[s.name]] for s in expr.free_symbols if s.name not in unknown}), unknown, canon
 
 
 def _as_function(c, name, expr, allowed):
-    """A numeric function f(**canonical names) from a sympy expression, or None (failure recorded)."""
+    """f(**canonical names) -> the value of a sympy answer, or None (the failure recorded in ``c``)."""
     sp = _sympy()
     try:
         sexpr, unknown, canon = _by_name(expr, allowed)
     except (sp.SympifyError, TypeError) as exc:
-        c.check(False, "", f"{name}: not a sympy expression ({exc})")
-        return None
+        return c.check(False, "", f"{name}: not a sympy expression ({exc})") or None
     if unknown:
-        c.check(False, "", f"{name}: unknown symbol(s) {unknown}; use only {', '.join(sorted(allowed))}")
-        return None
-    names = sorted(allowed)
-    f = sp.lambdify([canon[k] for k in names], sexpr, "math")
-
-    def value(**v):
-        try:
-            return float(f(*(v[k] for k in names)))
-        except (TypeError, ValueError, ZeroDivisionError):
-            return float("nan")
-    return value
+        return c.check(False, "", f"{name}: unknown symbol(s) {unknown}; use only {', '.join(sorted(allowed))}") or None
+    return lambda **v: sexpr.subs({canon[k]: x for k, x in v.items()})     # judged by close()
 
 
-def _H2(kp, kv, w):
-    return 1.0 / ((kp - w * w) ** 2 + (kv * w) ** 2)
-
-
-def _sup_numeric(kp, kv, derivative):
-    w = np.concatenate([[0.0], np.logspace(-3, 4, 40001)]) * math.sqrt(kp)
-    return float(np.abs((1j * w) ** derivative / ((1j * w) ** 2 + kv * 1j * w + kp)).max())
+def _H(kp, kv, w, derivative=0):
+    """|(j w)^derivative H(j w)| with H = 1 / (s^2 + k_v s + k_p)."""
+    return np.abs((1j * w) ** derivative / ((1j * w) ** 2 + kv * 1j * w + kp))
 
 
 @register("4.4-1")
 def check_4_4_1(H2_critical=None, w_peak=None, sup_H=None, sup_sH=None):
     """Problem 4.4-1: the steps to (4.4.30) and (4.4.32), as sympy expressions.
 
-    ``H2_critical``: |H(j omega)|^2 at critical damping (in omega, k_p);
-    ``w_peak``: where |j omega H| is largest, any damping (k_p, k_v);
-    ``sup_H`` (critical damping), ``sup_sH`` (any damping): the suprema.
-    Compared numerically at several gains.
+    ``H2_critical``: |H(j omega)|^2 at critical damping (omega, k_p); ``w_peak``: where
+    |j omega H| peaks, any damping (k_p, k_v); ``sup_H`` (critical damping), ``sup_sH`` (any
+    damping): the suprema.  Compared numerically at several gains.
     """
     title = "Problem 4.4-1"
-    if not_done(title, H2_critical, w_peak, sup_H, sup_sH,
-                what="H2_critical, w_peak, sup_H and sup_sH (sympy expressions)"):
+    if not_done(title, H2_critical, w_peak, sup_H, sup_sH, what="H2_critical, w_peak, sup_H and sup_sH"):
         return None
     c = Checklist(title)
     cases = [(4.0, 4.0), (100.0, 20.0), (2500.0, 100.0)]           # critically damped
-    loose = [(100.0, 6.0), (49.0, 30.0)]                          # other damping
+    loose = cases + [(100.0, 6.0), (49.0, 30.0)]                  # and other damping
+    grid = lambda kp: np.concatenate([[0.0], np.logspace(-3, 3, 200001)]) * math.sqrt(kp)  # noqa: E731
     f = _as_function(c, "H2_critical", H2_critical, {"w", "kp"})
     if f is not None:
-        c.check(all(close(f(w=w, kp=kp), _H2(kp, kv, w)) for kp, kv in cases for w in (0.3, 3.0, 30.0)),
-                "|H(jw)|^2 at critical damping is right",
-                "|H(jw)|^2 at critical damping is not right: put k_v = 2 sqrt(k_p) into "
-                "(k_p - w^2)^2 + k_v^2 w^2 and expand")
+        c.check(all(close(f(w=w, kp=kp), _H(kp, kv, w) ** 2) for kp, kv in cases for w in (0.3, 3.0, 30.0)),
+                "|H(jw)|^2 at critical damping is right", "|H(jw)|^2 at critical damping is not right: put "
+                "k_v = 2 sqrt(k_p) into (k_p - w^2)^2 + k_v^2 w^2 and expand")
     f = _as_function(c, "w_peak", w_peak, {"kp", "kv"})
     if f is not None:
-        def peak(kp, kv):
-            w = np.logspace(-3, 3, 200001) * math.sqrt(kp)
-            return float(w[np.argmax(w * w * _H2(kp, kv, w))])
-        c.check(all(close(f(kp=kp, kv=kv), peak(kp, kv), rtol=1e-3) for kp, kv in cases + loose),
+        c.check(all(close(f(kp=kp, kv=kv), grid(kp)[np.argmax(_H(kp, kv, grid(kp), 1))], rtol=1e-3)
+                    for kp, kv in loose),
                 "the peak frequency of |jwH| is right (and does not depend on the damping)",
                 "the peak frequency of |jwH| is not right: where is (k_p - w^2)^2 / w^2 smallest?")
-    for name, expr, deriv, gains in (("sup_H", sup_H, 0, cases), ("sup_sH", sup_sH, 1, cases + loose)):
+    for name, expr, deriv, gains, hint in (
+            ("sup_H", sup_H, 0, cases, "|H| at critical damping falls from w = 0: evaluate it there"),
+            ("sup_sH", sup_sH, 1, loose, "evaluate |jwH| at your peak frequency; it holds for every damping")):
         f = _as_function(c, name, expr, {"kp", "kv"})
         if f is not None:
-            hint = ("|H| at critical damping falls from w = 0: evaluate it there" if deriv == 0 else
-                    "evaluate |jwH| at your peak frequency; the result holds for every damping")
-            c.check(all(close(f(kp=kp, kv=kv), _sup_numeric(kp, kv, deriv), rtol=1e-4) for kp, kv in gains),
+            c.check(all(close(f(kp=kp, kv=kv), _H(kp, kv, grid(kp), deriv).max(), rtol=1e-4) for kp, kv in gains),
                     f"{name} is right", f"{name} is not the Bode peak: {hint}")
     return c.done()
 
 
 @functools.lru_cache(maxsize=None)
-def _underdamped_run(zeta):
+def _ct_run(omega_n, zeta=1.0, ki=0.0, plant="nominal", t_final=10.0):
+    """Our reference runs of CT (ctlib's built-in law) on Example 4.4-1: the nominal arm, the
+    payload of Problem 4.4-4 (m2 = 2 kg at t = 5 s) or the friction of Problem 4.4-6."""
     arm = planar_arm()
-    return simulate(arm, controllers.computed_torque(arm, *controllers.critical_gains(10.0, zeta=zeta)),
-                    sinusoid_441(), 3.0)
+    kp, kv = controllers.critical_gains(omega_n, zeta=zeta)
+    changes = [(5.0, {"m2": 2.0})] if plant == "payload" else None
+    if plant == "friction":
+        arm = arms.two_link_planar(fv=0.1, fd=0.1)
+    model = arm.with_params(fv1=0, fv2=0, fd1=0, fd2=0) if plant == "friction" else arm
+    return simulate(arm, controllers.computed_torque(model, kp, kv, ki), sinusoid_441(), t_final,
+                    plant_changes=changes)
 
 
 @register("4.4-2")
 def check_4_4_2(answer=None):
-    """Problem 4.4-2: an underdamped run of Example 4.4-1.
-
-    ``answer = dict(zeta=..., min_e1=..., min_e2=...)``: the damping ratio at
-    omega_n = 10 rad/s and the most negative e_1, e_2 in the first 3 s from
-    rest at q = 0, compared with our own run at that zeta.
-    """
+    """Problem 4.4-2: ``answer = dict(zeta=..., min_e1=..., min_e2=...)``, an underdamped run of
+    Example 4.4-1 (omega_n = 10 rad/s): the most negative e_1, e_2 in 3 s from rest at q = 0."""
     title = "Problem 4.4-2"
     if not_done(title, answer, what="dict(zeta=..., min_e1=..., min_e2=...)"):
         return None
     c = Checklist(title)
     zeta = float(answer.get("zeta", float("nan")))
-    if not c.check(0 < zeta < 1, f"zeta = {zeta:g} is underdamped",
-                   f"zeta = {zeta:g} is not underdamped: choose 0 < zeta < 1"):
+    if not c.check(0 < zeta < 1, f"zeta = {zeta:g} is underdamped", f"zeta = {zeta:g} is not underdamped: "
+                   "choose 0 < zeta < 1"):
         return c.done()
-    res = _underdamped_run(round(zeta, 12))
+    res = _ct_run(10.0, round(zeta, 12), t_final=3.0)
     for i, key in enumerate(("min_e1", "min_e2")):
         if c.check(key in answer, f"{key} given", f"{key} is missing"):
             c.check(close(answer[key], res.e[:, i].min(), rtol=0.02, atol=2e-4),
                     f"{key} = {float(answer[key]):.4g} rad agrees with our run",
-                    f"{key} does not agree with our run at this zeta: simulate with k_p = 100, "
-                    f"k_v = 20 zeta from q(0) = q'(0) = 0 for 3 s and take the minimum of "
-                    f"e[:, {i}] (the error q_d - q, not q)")
+                    f"{key} does not agree with our run at this zeta: simulate with k_p = 100, k_v = 20 zeta "
+                    f"from q(0) = q'(0) = 0 for 3 s and take the minimum of e[:, {i}] (the error q_d - q, not q)")
     return c.done()
 
 
 @register("4.4-3")
 def check_4_4_3(delta1=None, routh_s1=None, ki_max=None):
-    """Problem 4.4-3: the PID loop of Figure 4.4.12, step by step.
-
-    ``delta1``: Delta_1(s) (any constant multiple); ``routh_s1``: the s^1
-    entry of its Routh array (leading coefficient J); ``ki_max``: the largest
-    stable k_i (an expression or ``k_i < ...``).  Symbols s, J, B, k_p, k_v, k_i.
-    """
+    """Problem 4.4-3, the PID loop of Figure 4.4.12: ``delta1`` = Delta_1(s) (any constant multiple),
+    ``routh_s1`` = the s^1 entry of its Routh array (leading coefficient J), ``ki_max`` = the largest
+    stable k_i (or ``k_i < ...``); in the symbols s, J, B, k_p, k_v, k_i."""
     sp = _sympy()
     title = "Problem 4.4-3"
     if not_done(title, delta1, routh_s1, ki_max, what="delta1, routh_s1 and ki_max"):
         return None
     c = Checklist(title)
     allowed = {"s", "J", "B", "kp", "kv", "ki"}
-    S = {k: sp.Symbol(k, positive=True) for k in allowed}
+    s, J, B, kp, kv, ki = (sp.Symbol(k, positive=True) for k in ("s", "J", "B", "kp", "kv", "ki"))
     if isinstance(ki_max, sp.core.relational.Relational):
-        ki_max = ki_max.rhs if _by_name(ki_max.lhs, allowed)[0] == S["ki"] else ki_max.lhs
-    wanted = (("Delta_1", delta1, S["J"] * S["s"] ** 3 + (S["B"] + S["kv"]) * S["s"] ** 2 + S["kp"] * S["s"] + S["ki"],
-               "Delta_1(s) is the characteristic polynomial",
-               "Delta_1 is not the closed loop's characteristic polynomial: write the motor (4.4.53) "
-               "with u = (k_p + k_i/s) E - k_v s theta and clear the 1/s"),
-              ("the Routh entry", routh_s1, ((S["B"] + S["kv"]) * S["kp"] - S["J"] * S["ki"]) / (S["B"] + S["kv"]),
-               "the s^1 entry of the Routh array is right",
-               "the s^1 entry is not right: it is (a1 a2 - a0 a3)/a1 for a0 s^3 + a1 s^2 + a2 s + a3"),
-              ("the bound", ki_max, (S["B"] + S["kv"]) * S["kp"] / S["J"], "the Routh bound on k_i is right",
-               "the bound is not right: the s^1 entry must stay positive; solve for k_i"))
-    for k, (name, got, want, right, wrong) in enumerate(wanted):
+        ki_max = ki_max.rhs if _by_name(ki_max.lhs, allowed)[0] == ki else ki_max.lhs
+    for k, (name, got, want, right, wrong) in enumerate((
+            ("Delta_1", delta1, J * s**3 + (B + kv) * s**2 + kp * s + ki, "Delta_1(s) is the characteristic "
+             "polynomial", "Delta_1 is not the closed loop's characteristic polynomial: write the motor "
+             "(4.4.53) with u = (k_p + k_i/s) E - k_v s theta and clear the 1/s"),
+            ("the Routh entry", routh_s1, ((B + kv) * kp - J * ki) / (B + kv), "the s^1 entry of the Routh "
+             "array is right", "the s^1 entry is not right: it is (a1 a2 - a0 a3)/a1 for a0 s^3 + a1 s^2 + "
+             "a2 s + a3"),
+            ("the bound", ki_max, (B + kv) * kp / J, "the Routh bound on k_i is right",
+             "the bound is not right: the s^1 entry must stay positive; solve for k_i"))):
         try:
             mine, unknown, _ = _by_name(got, allowed)
         except (sp.SympifyError, TypeError):
             c.check(False, "", f"{name} is not a sympy expression")
             continue
-        if c.check(not unknown, f"{name} uses only s, J, B, k_p, k_v, k_i",
-                   f"{name} has unknown symbol(s) {unknown}"):
-            if k == 0:                        # any constant multiple
-                ratio = sp.simplify(mine / want)
-                ok = ratio != 0 and S["s"] not in ratio.free_symbols
-            else:
-                ok = sp.simplify(mine - want) == 0
-            c.check(ok, right, wrong)
+        if c.check(not unknown, f"{name} uses only s, J, B, k_p, k_v, k_i", f"{name} has unknown symbol(s) {unknown}"):
+            ratio = sp.simplify(mine / want)                 # Delta_1: any constant multiple
+            c.check((ratio != 0 and s not in ratio.free_symbols) if k == 0 else sp.simplify(mine - want) == 0,
+                    right, wrong)
     return c.done()
 
 
-@functools.lru_cache(maxsize=None)
-def _payload_run(omega_n, ki=0.0):
-    arm = planar_arm()
-    return simulate(arm, controllers.computed_torque(arm, *controllers.critical_gains(omega_n), ki),
-                    sinusoid_441(), 10.0, plant_changes=[(5.0, {"m2": 2.0})])
-
-
-@functools.lru_cache(maxsize=None)
-def _friction_run(omega_n, ki=0.0):
-    plant = arms.two_link_planar(fv=0.1, fd=0.1)
-    model = plant.with_params(fv1=0, fv2=0, fd1=0, fd2=0)
-    return simulate(plant, controllers.computed_torque(model, *controllers.critical_gains(omega_n), ki),
-                    sinusoid_441(), 10.0)
-
-
-def _numbers(c, answer, measure, label, hint, rel=0.03):
-    """Compare {key: number} with measure(key); a hint on failure, never our value."""
-    measured = {}
-    for key, value in answer.items():
-        measured[key] = want = measure(key)
-        shown = f"{value:.4g} rad" if isinstance(value, (int, float, np.floating)) else repr(value)
-        c.check(close(value, want, rtol=rel, atol=1e-6), f"{label(key)} = {shown} agrees with our run",
-                f"{label(key)} = {shown} is not within {100 * rel:g} % of our run; {hint}")
-    return measured
-
-
-def _verdict(c, verdict, truth, flag, right, look):
-    if c.check(isinstance(verdict, bool), f"{flag} given", f"give {flag!r} as True or False"):
-        c.check(verdict is truth, right, f"{flag!r}: look again at {look}")
-
-
 def _study(title, answer, flag, what, measure, label, hint, keys=None, falls=None, right=None, look=None):
-    """The shape shared by Problems 4.4-4..12: ``{key: number, ..., flag: True/False}``.
+    """The shape of Problems 4.4-4..12: ``answer = {key: number, ..., flag: True/False}``.
 
-    With ``falls`` (True / False) the flag is true when the measured numbers
-    all fall (rise) as the key grows; otherwise ``right(measured)`` gives
-    ``(truth, text)``.
+    Each number is compared with ``measure(key)`` (3 %; a failure gives the hint, never our value).
+    With ``falls`` (True / False) the flag is true when our numbers all fall (rise) as the key
+    grows; otherwise ``right(measured) -> (truth, text)``.
     """
     if not_done(title, answer, what=what):
         return None
@@ -625,85 +515,83 @@ def _study(title, answer, flag, what, measure, label, hint, keys=None, falls=Non
             return c.done()
     elif not c.check(len(values) >= 2, "at least two values", "try at least two values"):
         return c.done()
-    meas = _numbers(c, values, measure, label, hint)
+    meas = {}
+    for key, value in values.items():
+        meas[key] = measure(key)
+        shown = f"{value:.4g} rad" if isinstance(value, (int, float, np.floating)) else repr(value)
+        c.check(close(value, meas[key], rtol=0.03, atol=1e-6), f"{label(key)} = {shown} agrees with our run",
+                f"{label(key)} = {shown} is not within 3 % of our run; {hint}")
     if falls is not None:
-        errs = [meas[k] for k in sorted(meas)]
-        truth = all((a > b) if falls else (a < b) for a, b in zip(errs, errs[1:]))
-        right = right or f"{flag} is {truth}"
+        ours = [meas[k] for k in sorted(meas)]
+        truth = all((a > b) if falls else (a < b) for a, b in zip(ours, ours[1:]))
+        right = f"{flag} is {truth}"
     else:
         truth, right = right(meas)
-    _verdict(c, answer.get(flag), truth, flag, right, look)
+    verdict = answer.get(flag)
+    if c.check(isinstance(verdict, bool), f"{flag} given", f"give {flag!r} as True or False"):
+        c.check(verdict is truth, right, f"{flag!r}: look again at {look}")
     return c.done()
 
 
 @register("4.4-4")
 def check_4_4_4(answer=None):
     """Problem 4.4-4: PD CT when m2 becomes 2 kg at t = 5 s (the controller keeps m2 = 1 kg).
-
-    ``answer = {omega_n: max|e| for 5 <= t <= 10, ... (two or more), "larger_gains_help": bool}``.
-    """
+    ``answer = {omega_n: max|e| for 5 <= t <= 10, ... (two or more), "larger_gains_help": bool}``."""
     return _study("Problem 4.4-4", answer, "larger_gains_help", "{omega_n: max |e| after 5 s, ..., "
-                  "'larger_gains_help': ...}", lambda w: _payload_run(float(w)).max_error(5.0),
-                  lambda w: f"omega_n = {w:g}: max |e| for t >= 5 s",
-                  "use k_p = omega_n^2, k_v = 2 omega_n, plant_changes=[(5.0, {'m2': 2.0})] and "
-                  "result.max_error(5.0)", falls=True, look="how your errors change with omega_n")
+                  "'larger_gains_help': ...}", lambda w: _ct_run(float(w), plant="payload").max_error(5.0),
+                  lambda w: f"omega_n = {w:g}: max |e| for t >= 5 s", "use k_p = omega_n^2, k_v = 2 omega_n, "
+                  "plant_changes=[(5.0, {'m2': 2.0})] and result.max_error(5.0)", falls=True,
+                  look="how your errors change with omega_n")
 
 
 @register("4.4-5")
 def check_4_4_5(answer=None):
     """Problem 4.4-5: PD vs PID CT (omega_n = 10, k_i = 500) with the payload of Problem 4.4-4.
-
-    ``answer = {"PD": max|e| for 8 <= t <= 10, "PID": ..., "integral_helps": bool}``.
-    """
+    ``answer = {"PD": max|e| for 8 <= t <= 10, "PID": ..., "integral_helps": bool}``."""
+    def verdict(m):
+        helps = m["PID"] < 0.5 * m["PD"]
+        return helps, (f"the integral term {'helps' if helps else 'does not help'} (it removes the "
+                       "constant part: the payload's extra gravity)")
     return _study("Problem 4.4-5", answer, "integral_helps", "{'PD': ..., 'PID': ..., 'integral_helps': ...}",
-                  lambda k: _payload_run(10.0, 500.0 if k == "PID" else 0.0).max_error(8.0),
-                  lambda k: f"{k}: max |e| for t >= 8 s",
-                  "omega_n = 10 (k_p = 100, k_v = 20), k_i = 500 for PID, the payload at 5 s, "
-                  "result.max_error(8.0)", keys=("PD", "PID"), look="your two numbers",
-                  right=lambda m: (m["PID"] < 0.5 * m["PD"], "the integral term "
-                                   f"{'helps' if m['PID'] < 0.5 * m['PD'] else 'does not help'} (it removes "
-                                   "the constant part: the payload's extra gravity)"))
+                  lambda k: _ct_run(10.0, ki=500.0 if k == "PID" else 0.0, plant="payload").max_error(8.0),
+                  lambda k: f"{k}: max |e| for t >= 8 s", "omega_n = 10 (k_p = 100, k_v = 20), k_i = 500 for "
+                  "PID, the payload at 5 s, result.max_error(8.0)", keys=("PD", "PID"), right=verdict,
+                  look="your two numbers")
 
 
 @register("4.4-6")
 def check_4_4_6(answer=None):
     """Problem 4.4-6: PD CT on the arm with friction v = k = 0.1 that the controller ignores.
-
-    ``answer = {omega_n: max|e| for 2 <= t <= 10, ..., "larger_gains_help": bool}``.
-    """
+    ``answer = {omega_n: max|e| for 2 <= t <= 10, ..., "larger_gains_help": bool}``."""
     return _study("Problem 4.4-6", answer, "larger_gains_help", "{omega_n: max |e| after 2 s, ..., "
-                  "'larger_gains_help': ...}", lambda w: _friction_run(float(w)).max_error(2.0),
-                  lambda w: f"omega_n = {w:g}: max |e| for t >= 2 s",
-                  "the plant has the friction, the controller's model does not; result.max_error(2.0)",
-                  falls=True, look="how your errors change with omega_n")
+                  "'larger_gains_help': ...}", lambda w: _ct_run(float(w), plant="friction").max_error(2.0),
+                  lambda w: f"omega_n = {w:g}: max |e| for t >= 2 s", "the plant has the friction, the "
+                  "controller's model does not; result.max_error(2.0)", falls=True,
+                  look="how your errors change with omega_n")
 
 
 @register("4.4-7")
 def check_4_4_7(answer=None):
     """Problem 4.4-7: PID (k_i = 500) vs PD CT at omega_n = 10 with the friction of Problem 4.4-6.
-
-    ``answer = {"PD": max|e| for t >= 2 s, "PID": ..., "integral_removes_it": bool}``: does the
-    integral term remove the friction error (to under a tenth)?
-    """
+    ``answer = {"PD": max|e| for t >= 2 s, "PID": ..., "integral_removes_it": bool}`` (to under a tenth?)."""
     def verdict(m):
         truth = m["PID"] < 0.1 * m["PD"]
         return truth, (f"the integral term {'removes' if truth else 'does not remove'} the friction "
                        "error: friction changes sign with the velocity, so its average is nearly zero")
-    return _study("Problem 4.4-7", answer, "integral_removes_it",
-                  "{'PD': ..., 'PID': ..., 'integral_removes_it': ...}",
-                  lambda k: _friction_run(10.0, 500.0 if k == "PID" else 0.0).max_error(2.0),
-                  lambda k: f"{k}: max |e| for t >= 2 s",
-                  "omega_n = 10, k_i = 500 for PID, friction in the plant only, result.max_error(2.0)",
-                  keys=("PD", "PID"), right=verdict, look="the ratio of your two numbers (under a tenth?)")
+    return _study("Problem 4.4-7", answer, "integral_removes_it", "{'PD': ..., 'PID': ..., "
+                  "'integral_removes_it': ...}",
+                  lambda k: _ct_run(10.0, ki=500.0 if k == "PID" else 0.0, plant="friction").max_error(2.0),
+                  lambda k: f"{k}: max |e| for t >= 2 s", "omega_n = 10, k_i = 500 for PID, friction in the "
+                  "plant only, result.max_error(2.0)", keys=("PD", "PID"), right=verdict,
+                  look="the ratio of your two numbers (under a tenth?)")
 
 
 @register("4.4-8")
 def check_4_4_8(law=None, r=0.1):
-    """Problem 4.4-8: exact CT in armature voltages for arm plus motors (k_p = 100, k_v = 20).
+    """Problem 4.4-8: exact CT in armature volts for arm plus motors (k_p = 100, k_v = 20).
 
-    ``law(q, qd, eps, q_d, qd_d, qdd_d, r) -> v`` (volts) for the :class:`Motor`
-    constants, checked at random states and by :func:`simulate_motor_arm`
-    (max |e| below 1e-4 rad after 1 s).
+    ``law(q, qd, eps, q_d, qd_d, qdd_d, r) -> v`` is compared with the exact law at random states
+    and simulated (:func:`simulate_motor_arm`): max |e| below 1e-4 rad after 1 s.
     """
     title = "Problem 4.4-8"
     if not_done(title, law, what="law(q, qd, eps, q_d, qd_d, qdd_d, r) returning the voltages v"):
@@ -711,30 +599,25 @@ def check_4_4_8(law=None, r=0.1):
     c = Checklist(title)
     rng = np.random.default_rng(44)
     worst, hint = 0.0, ""
-    hints = {"arm only": "you left out the motor terms J_m/r^2 and B/r^2",
-             "motor only": "you left out the arm's M(q) and N(q, q')"}
     for _ in range(5):
-        q, qd, q_d, qd_d, qdd_d = rng.uniform(-1, 1, (5, 2))
-        eps = np.zeros(2)
-        want = _motor_voltage("exact", q, qd, eps, q_d, qd_d, qdd_d, r)
-        got = np.asarray(law(q, qd, eps, q_d, qd_d, qdd_d, r), float)
+        q, qd, q_d, qd_d, qdd_d = args = (*rng.uniform(-1, 1, (5, 2)),)
+        volts = lambda kind: _motor_voltage(kind, q, qd, np.zeros(2), q_d, qd_d, qdd_d, r)  # noqa: E731
+        want, got = volts("exact"), np.asarray(law(q, qd, np.zeros(2), q_d, qd_d, qdd_d, r), float)
         err = float(np.abs(got - want).max() / max(np.abs(want).max(), 1e-9))
         if err > worst:
             worst = err
-            for variant, text in hints.items():
-                if close(got, _motor_voltage(variant, q, qd, eps, q_d, qd_d, qdd_d, r), rtol=1e-6):
-                    hint = text
-            if not hint and close(got * r, want, rtol=1e-6):
-                hint = "your voltage is 1/r times too large: v = (r / K_M) tau"
-            if not hint and close(got, want * r * r, rtol=1e-6):
-                hint = "the motor terms are seen at the joint as J_m/r^2 and B/r^2"
+            hint = next((text for ok, text in (
+                (close(got, volts("arm only"), rtol=1e-6), "you left out the motor terms J_m/r^2 and B/r^2"),
+                (close(got, volts("motor only"), rtol=1e-6), "you left out the arm's M(q) and N(q, q')"),
+                (close(got * r, want, rtol=1e-6), "your voltage is 1/r times too large: v = (r / K_M) tau"),
+                (close(got, want * r * r, rtol=1e-6), "the motor terms are seen at the joint as J_m/r^2 and B/r^2"))
+                if ok), hint)
     c.check(worst < 1e-6, "v equals the exact CT voltage at random states",
             f"v differs from the exact CT voltage (relative error {worst:.3g})" + (f": {hint}" if hint else ""))
     res = simulate_motor_arm(law, r=r, t_final=1.2)
     err = float(res.max_error(1.0))
     c.check(err < 1e-4, f"the error dies out: max |e| for t >= 1 s is {err:.2g} rad",
-            f"the error does not die out: max |e| for t >= 1 s is {err:.3g} rad"
-            + ("" if res.ok else f" ({res.status})"))
+            f"the error does not die out: max |e| for t >= 1 s is {err:.3g} rad" + ("" if res.ok else f" ({res.status})"))
     return c.done()
 
 
@@ -749,28 +632,21 @@ def _gear_check(title, answer, kind, flag, worse_as_r_decreases, ki=0.0):
 @register("4.4-9")
 def check_4_4_9(answer=None):
     """Problem 4.4-9: CT designed on the arm alone, run on arm plus motors.
-
-    ``answer = {r: max|e| for 1 <= t <= 2 s, ..., "worse_as_r_decreases": bool}``.
-    """
+    ``answer = {r: max|e| for 1 <= t <= 2 s, ..., "worse_as_r_decreases": bool}``."""
     return _gear_check("Problem 4.4-9", answer, "arm only", "worse_as_r_decreases", True)
 
 
 @register("4.4-10")
 def check_4_4_10(answer=None):
     """Problem 4.4-10: CT designed on the motors alone, run on arm plus motors.
-
-    ``answer = {r: max|e| for 1 <= t <= 2 s, ..., "better_as_r_decreases": bool}``.
-    """
+    ``answer = {r: max|e| for 1 <= t <= 2 s, ..., "better_as_r_decreases": bool}``."""
     return _gear_check("Problem 4.4-10", answer, "motor only", "better_as_r_decreases", False)
 
 
 @register("4.4-11")
 def check_4_4_11(answer=None):
-    """Problem 4.4-11: classical PID designed on the motor model (4.4.53), run on arm plus motors.
-
-    Poles placed at ``J (s^3 + k_v s^2 + k_p s + k_i)``, ``J = J_m/r^2``, k_p = 100,
-    k_v = 20, k_i = 500.  ``answer = {r: max|e| for 1 <= t <= 2 s, ..., "better_as_r_decreases": bool}``.
-    """
+    """Problem 4.4-11: classical PID on the motor model (4.4.53), poles at J (s^3 + k_v s^2 + k_p s + k_i),
+    J = J_m/r^2, k_i = 500.  ``answer = {r: max|e| for 1 <= t <= 2 s, ..., "better_as_r_decreases": bool}``."""
     return _gear_check("Problem 4.4-11", answer, "classical", "better_as_r_decreases", False, ki=500.0)
 
 
@@ -783,61 +659,45 @@ def _flexible_mean(k):
 @register("4.4-12")
 def check_4_4_12(answer=None):
     """Problem 4.4-12: rigid CT (omega_n = 10) through flexible shafts, motor encoders.
-
-    ``answer = {k: mean e_1 over 1 <= t <= 1.5 s, ..., "link_sensing_stable": bool}`` for two or
-    more stiffnesses k (N m/rad); link sensing is judged for joint 2, J_link = 1 kg m^2, at the
-    stiffest shaft.
-    """
+    ``answer = {k: mean e_1 over 1 <= t <= 1.5 s, ... (two or more k, N m/rad), "link_sensing_stable": bool}``,
+    link sensing judged for joint 2 (J_link = 1 kg m^2) at the stiffest shaft."""
     answer = None if answer is None else {(k if isinstance(k, str) else float(k)): v for k, v in dict(answer).items()}
     ks = sorted(k for k in (answer or {}) if not isinstance(k, str))
     stable = bool(ks) and bool(flexible_joint_poles(ks[-1], 1.0, sensor="link").real.max() < 0)
-    return _study("Problem 4.4-12", answer, "link_sensing_stable",
-                  "{k: mean e_1 over 1..1.5 s, ..., 'link_sensing_stable': ...}", lambda k: _flexible_mean(k),
-                  lambda k: f"k = {k:g}: mean e_1", "use simulate_flexible_arm(k) and the mean of e[:, 0] "
-                  "for t >= 1 s; compare k e_1 with the gravity torque G_1",
-                  right=lambda m: (stable, f"with link sensing the loop is {'stable' if stable else 'unstable'}"),
+    return _study("Problem 4.4-12", answer, "link_sensing_stable", "{k: mean e_1 over 1..1.5 s, ..., "
+                  "'link_sensing_stable': ...}", _flexible_mean, lambda k: f"k = {k:g}: mean e_1",
+                  "use simulate_flexible_arm(k) and the mean of e[:, 0] for t >= 1 s; compare k e_1 with the "
+                  "gravity torque G_1", right=lambda m: (stable, "with link sensing the loop is "
+                                                               f"{'stable' if stable else 'unstable'}"),
                   look="the real parts of flexible_joint_poles(k, 1.0, sensor='link')")
 
 
-_POLAR_NAMES = ("q1", "q2", "qd1", "qd2", "qdd_d1", "qdd_d2", "m1", "m2", "m2_hat", "g",
-                "fv1", "fv2", "fd1", "fd2")
+@functools.lru_cache(maxsize=None)
+def _polar_case(case):
+    """(Delta, d) of Problem 4.4-13 (4.4.45)-(4.4.47), tau_d = 0, as sympy matrices (opaque sgn)."""
+    sp, pm = _sympy(), polar_arm_model()
+    M, N, G, V, qdd, heavy = pm["M"], pm["N"], pm["G"], pm["V"], pm["qdd_d"], {pm["m2"]: pm["m2_hat"]}
+    M_hat, N_hat = {"a": (M, V + G), "b": (M.subs(heavy), N.subs(heavy)), "c": (sp.eye(2), G - qdd),
+                    "d": (sp.eye(2), -qdd)}[case]
+    Delta = sp.eye(2) - M.inv() * M_hat
+    return Delta, Delta * qdd + M.inv() * (N - N_hat)
 
 
-def _evaluate(expr, values):
-    """A sympy matrix as a float array, its symbols replaced by name (sgn -> sign)."""
+def _numbers(expr, values):
+    """A sympy matrix as floats, its symbols replaced by name (sgn -> sign); KeyError names an unknown one."""
     sp = _sympy()
     expr = sp.Matrix(expr)
-    missing = [s.name for s in expr.free_symbols if s.name not in values]
-    if missing:
-        raise KeyError(missing[0])
     out = expr.xreplace({s: values[s.name] for s in expr.free_symbols})
     out = out.replace(lambda x: isinstance(x, sp.core.function.AppliedUndef) and x.func.__name__ == "sgn",
                       lambda x: sp.sign(x.args[0]))
     return np.array(out.evalf(), dtype=float)
 
 
-def _polar_numeric(case, values):
-    """(Delta, d) of Problem 4.4-13 at ``values`` (by symbol name), tau_d = 0."""
-    pm = _polar_model()
-    M, N, G, V = (_evaluate(pm[k], values) for k in ("M", "N", "G", "V"))
-    qdd_d = np.array([[values["qdd_d1"]], [values["qdd_d2"]]])
-    heavy = dict(values, m2=values["m2_hat"])
-    M_hat, N_hat = {"a": lambda: (M, V + G),
-                    "b": lambda: (_evaluate(pm["M"], heavy), _evaluate(pm["N"], heavy)),
-                    "c": lambda: (np.eye(2), G - qdd_d), "d": lambda: (np.eye(2), -qdd_d)}[case]()
-    Minv = np.linalg.inv(M)
-    Delta = np.eye(2) - Minv @ M_hat                  # (4.4.45)
-    return Delta, Delta @ qdd_d + Minv @ (N - N_hat)  # (4.4.46)-(4.4.47)
-
-
 @register("4.4-13")
 def check_4_4_13(case=None, Delta=None, d=None):
-    """Problem 4.4-13: the error system (4.4.44) of the polar arm, case "a", "b", "c" or "d".
-
-    ``Delta`` (2 x 2) and ``d`` (2 x 1) are sympy matrices in the symbols of
-    :func:`polar_arm_model` (tau_d = 0), compared numerically at random values
-    of every symbol, so any algebraically equal form passes.
-    """
+    """Problem 4.4-13: ``Delta`` (2 x 2) and ``d`` (2 x 1) of the error system (4.4.44) of the polar arm,
+    case "a", "b", "c" or "d", as sympy matrices in the symbols of :func:`polar_arm_model` (tau_d = 0).
+    Compared numerically at random values of every symbol: any algebraically equal form passes."""
     sp = _sympy()
     title = f"Problem 4.4-13 ({case})" if case else "Problem 4.4-13"
     if not_done(title, case, Delta, d, what="the case and your Delta and d"):
@@ -845,35 +705,28 @@ def check_4_4_13(case=None, Delta=None, d=None):
     c = Checklist(title)
     if not c.check(case in ("a", "b", "c", "d"), f"case {case!r}", f"case must be 'a', 'b', 'c' or 'd', not {case!r}"):
         return c.done()
+    names = ("q1", "q2", "qd1", "qd2", "qdd_d1", "qdd_d2", "m1", "m2", "m2_hat", "g", "fv1", "fv2", "fd1", "fd2")
     rng = np.random.default_rng(413)
-    points = []
-    for _ in range(3):
-        v = dict(zip(_POLAR_NAMES, rng.uniform(0.3, 2.0, len(_POLAR_NAMES))))
-        for name in ("q1", "qd1", "qd2", "qdd_d1", "qdd_d2"):
-            v[name] *= rng.choice([-1.0, 1.0])
-        points.append(v)
+    points = [dict(zip(names, rng.uniform(0.3, 2.0, len(names)) * np.where(
+        [n in ("q1", "qd1", "qd2", "qdd_d1", "qdd_d2") for n in names], rng.choice([-1.0, 1.0], len(names)), 1.0)))
+        for _ in range(3)]
     hints = {"Delta": "Delta = I - M^-1 M_hat (4.4.45)",
              "d": "d = Delta qdd_d + M^-1 (N - N_hat) with tau_d = 0 (4.4.46)-(4.4.47)"}
-    for name, got, k, shape in (("Delta", Delta, 0, (2, 2)), ("d", d, 1, (2, 1))):
+    for name, got, want, shape in (("Delta", Delta, _polar_case(case)[0], (2, 2)), ("d", d, _polar_case(case)[1], (2, 1))):
         try:
             got = sp.Matrix(got)
-        except (TypeError, ValueError, sp.SympifyError):
-            c.check(False, "", f"{name} should be a sympy Matrix")
-            continue
-        if not c.check(got.shape == shape, f"{name} has shape {shape}", f"{name} should have shape {shape}, not {got.shape}"):
-            continue
-        try:
-            wrong = set()
-            for v in points:
-                mine, want = _evaluate(got, v), _polar_numeric(case, v)[k]
-                wrong |= {f"[{i}, {j}]" for i in range(shape[0]) for j in range(shape[1])
-                          if not close(mine[i, j], want[i, j], rtol=1e-9, atol=1e-12)}
+            if not c.check(got.shape == shape, f"{name} has shape {shape}", f"{name} should have shape {shape}, "
+                           f"not {got.shape}"):
+                continue
+            mine, ours = zip(*((_numbers(got, v), _numbers(want, v)) for v in points))
         except KeyError as exc:
-            c.check(False, "", f"{name} uses an unknown symbol {exc.args[0]!r}; use the symbols "
-                               f"of s44.polar_arm_model(): {', '.join(_POLAR_NAMES)}")
+            c.check(False, "", f"{name} uses an unknown symbol {exc.args[0]!r}; use the symbols of "
+                               f"s44.polar_arm_model(): {', '.join(names)}")
             continue
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, sp.SympifyError) as exc:
             c.check(False, "", f"{name} could not be evaluated to numbers ({exc})")
             continue
-        c.check(not wrong, f"{name} is right", f"{name} differs in entries {', '.join(sorted(wrong))}: recall {hints[name]}")
+        wrong = sorted({f"[{i}, {j}]" for m, o in zip(mine, ours) for i in range(shape[0]) for j in range(shape[1])
+                        if not close(m[i, j], o[i, j], rtol=1e-9, atol=1e-12)})
+        c.check(not wrong, f"{name} is right", f"{name} differs in entries {', '.join(wrong)}: recall {hints[name]}")
     return c.done()
