@@ -39,12 +39,9 @@ def _sympy():
 # ----------------------------------- The polar arm of Problem 4.4-13
 @functools.lru_cache(maxsize=None)
 def polar_arm_model():
-    """Closed-form dynamics of the two-link polar arm (Problem 4.4-13), from :mod:`ctlib.symbolic`.
-
-    A dict with ``M``, ``V`` (= C q'), ``G``, ``F`` (viscous + Coulomb, with an
-    opaque ``sgn``), ``N = V + F + G``, the symbols ``q``, ``qd``, ``qdd_d``,
-    the parameters by name (``m1``, ``m2``, ``g``, ``fv1`` ...) and ``m2_hat``.
-    """
+    """Closed-form dynamics of the two-link polar arm (Problem 4.4-13), from :mod:`ctlib.symbolic`: a dict
+    with ``M``, ``V`` (= C q'), ``G``, ``F`` (viscous + Coulomb, opaque ``sgn``), ``N = V + F + G``, the
+    symbols ``q``, ``qd``, ``qdd_d``, the parameters by name (``m1``, ``m2``, ``g``, ``fv1`` ...), ``m2_hat``."""
     sp = _sympy()
     dyn = arms.two_link_polar().symbolic
     sgn = sp.Function("sgn")          # an opaque sign, so that sympy does not split cases
@@ -59,12 +56,9 @@ def polar_arm_model():
 # ----------------------------------- Problems 4.4-8 .. 4.4-11: the arm with DC-motor actuators
 @dataclass(frozen=True)
 class Motor:
-    """Armature-controlled DC motor of each joint (Section 3.6; Problem 4.4-8).
-
-    ``J_M q_M'' + B q_M' + r tau = K_M v`` with ``B = b_m + k_b k_m / R_a``,
-    ``K_M = k_m / R_a`` and gear ratio ``r`` (``q = r q_M``).  Problem 4.4-8
-    gives J_m, b_m and R_a; k_m = k_b = 1 N m/A is our choice (not given).
-    """
+    """Armature-controlled DC motor of each joint (Section 3.6; Problem 4.4-8):
+    ``J_M q_M'' + B q_M' + r tau = K_M v``, ``B = b_m + k_b k_m / R_a``, ``K_M = k_m / R_a``, gear ``q = r q_M``.
+    Problem 4.4-8 gives J_m, b_m and R_a; k_m = k_b = 1 N m/A is our choice (not given)."""
 
     J_m: float = 0.1
     b_m: float = 0.2
@@ -99,17 +93,10 @@ def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=1e-2, motor=None, x0=None, ar
     behind motors that deliver ``tau = M (M + j I)^-1 ((K_M/r) v - b q') + j (M + j I)^-1 N``,
     which turns the arm's equation into the one above.
 
-    Parameters
-    ----------
-    law : callable
-        ``v = law(q, qd, eps, q_d, qd_d, qdd_d, r)``, the armature voltages (V); ``eps`` is the
-        integral of q_d - q.  Plain numpy, run as Python.
-    r, t_final, dt : float
-        Gear ratio (0 < r <= 1), run length and Runge-Kutta step (s; 10 ms is ample here).
-    motor, x0, arm
-        :class:`Motor`, start [q, q'] (rest at 0) and rigid arm (``setups.planar_arm()``).
-
-    Returns the ctlib.SimulationResult; its ``tau`` is what the motors deliver to the links.
+    ``law(q, qd, eps, q_d, qd_d, qdd_d, r)`` returns the armature voltages v (V; plain numpy, run as
+    Python), ``eps`` the integral of q_d - q; ``r`` in (0, 1]; ``dt`` 10 ms is ample here; ``motor``,
+    ``x0`` (rest at 0) and ``arm`` (``setups.planar_arm()``) default to the Problem's.  Returns the
+    ctlib.SimulationResult; its ``tau`` is what the motors deliver to the links.
     """
     motor = Motor() if motor is None else motor
     arm = planar_arm() if arm is None else arm
@@ -128,8 +115,7 @@ def simulate_motor_arm(law, r=0.1, t_final=2.0, dt=1e-2, motor=None, x0=None, ar
         return Mq @ (A_inv @ (gain * v - b * qd)) + j * (A_inv @ N(q, qd))
 
     motors_and_law.__name__ = getattr(law, "__name__", "law") + " with motors"
-    return simulate(arm, Controller(motors_and_law, [], state=arm.n), sinusoid_441(),
-                    t_final, dt=dt, x0=x0, jit=False)
+    return simulate(arm, Controller(motors_and_law, [], state=arm.n), sinusoid_441(), t_final, dt=dt, x0=x0, jit=False)
 
 
 def _motor_voltage(kind, q, qd, eps, q_d, qd_d, qdd_d, r, kp=100.0, kv=20.0, ki=0.0):
@@ -156,24 +142,19 @@ def _motor_error(kind, r, ki=0.0):
 # ----------------------------------- Problem 4.4-12: the arm driven through flexible shafts
 @dataclass(frozen=True)
 class Shaft:
-    """Motor inertia and flexible coupling of each joint (Example 3.6.1; Problem 4.4-12).
-
-    ``J_m th_m'' + b (th_m' - q') + k (th_m - q) = u``; the link feels
-    ``b (th_m' - q') + k (th_m - q)``.  Our values (the book gives none):
-    J_m = 0.1 kg m^2, b = 0.5 N m s/rad; the stiffness k is varied.
-    """
+    """Motor inertia and flexible coupling of each joint (Example 3.6.1; Problem 4.4-12):
+    ``J_m th_m'' + b (th_m' - q') + k (th_m - q) = u``, the link feels ``b (th_m' - q') + k (th_m - q)``.
+    Our values (the book gives none): J_m = 0.1 kg m^2, b = 0.5 N m s/rad; the stiffness k is varied."""
 
     J_m: float = 0.1
     b: float = 0.5
 
 
 def flexible_joint_poles(k, J_link, kp=100.0, kv=20.0, sensor="motor", shaft=None):
-    """Closed-loop poles of one joint of Problem 4.4-12, linearised (no gravity, fixed inertia).
+    """The 4 closed-loop poles (1/s) of one joint of Problem 4.4-12, linearised (no gravity, fixed inertia).
 
-    Link ``J_link q'' = k (th - q) + b (th' - q')``, motor
-    ``J_m th'' = u - k (th - q) - b (th' - q')``, rigid CT
-    ``u = (J_link + J_m)(-k_p x - k_v x')`` with x = th (``sensor="motor"``)
-    or x = q (``"link"``).  Returns the 4 eigenvalues (1/s).
+    Link ``J_link q'' = k (th - q) + b (th' - q')``, motor ``J_m th'' = u - k (th - q) - b (th' - q')``,
+    rigid CT ``u = (J_link + J_m)(-k_p x - k_v x')`` with x = th (``sensor="motor"``) or q (``"link"``).
     """
     if sensor not in ("motor", "link"):
         raise ValueError(f"sensor must be 'motor' or 'link', not {sensor!r}")
@@ -253,10 +234,9 @@ def figure_runs(runs, what=("e", "tau"), title=None, after=None):
 def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
     """PID computed torque with the disturbance of Example 4.4-2; k_p, k_v, k_i sliders (4.4.42).
 
-    ``pid_law(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps)`` is the notebook's law
-    with ``p = [k_p, k_v, k_i]``.  Left: the joint errors; right: the roots of
-    ``s^3 + k_v s^2 + k_p s + k_i``.  Past ``k_i = k_p k_v`` the title says
-    "unstable".  Returns a :class:`ctlib.course.dashboards.Dashboard`.
+    ``pid_law(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps)`` is the notebook's law, ``p = [k_p, k_v, k_i]``.
+    Left the joint errors, right the roots of ``s^3 + k_v s^2 + k_p s + k_i``; past ``k_i = k_p k_v``
+    the title says "unstable".  Returns a :class:`ctlib.course.dashboards.Dashboard`.
     """
     arm, ref = planar_arm(), sinusoid_441()
     fig, (ax_e, ax_r) = figures.new_figure(1, 2, width=10.0, height_per_row=3.4, sharex=False)
@@ -267,8 +247,7 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
     figures.style(ax_r, "Re s (1/s)", "Im s (rad/s)", "roots of $s^3 + k_v s^2 + k_p s + k_i$")
 
     def update(kp=100.0, kv=20.0, ki=500.0):
-        res = simulate(arm, Controller(pid_law, [kp, kv, ki], state=arm.n), ref, t_final, dt=dt,
-                       tau_d=[1.0, 1.0])
+        res = simulate(arm, Controller(pid_law, [kp, kv, ki], state=arm.n), ref, t_final, dt=dt, tau_d=[1.0, 1.0])
         for i, line in enumerate(lines):
             line.set_data(res.t, res.e[:, i])
         figures.fit_limits(ax_e, [0.0, t_final], [res.e])
@@ -288,8 +267,7 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
         return (f"{verdict}; largest root real part {roots.real.max():+.3g} 1/s; "
                 f"max |e| in the last second of the run {last:.3g} rad")
 
-    return Dashboard(update, fig, kp=(100.0, 10.0, 400.0, 5.0), kv=(20.0, 2.0, 60.0, 1.0),
-                     ki=(500.0, 0.0, 6000.0, 50.0))
+    return Dashboard(update, fig, kp=(100.0, 10.0, 400.0, 5.0), kv=(20.0, 2.0, 60.0, 1.0), ki=(500.0, 0.0, 6000.0, 50.0))
 
 
 #: Torque-limit slider value meaning "no limit".
@@ -304,13 +282,10 @@ E_FLOOR = 1e-8
 def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
     """The laws of Table 4.4.1 side by side on Example 4.4-1, as a Dashboard.
 
-    ``laws`` maps a label to ``(law, n_state)``: a law of the notebook taking
-    ``p = [k_p, k_v, k_i]`` and the size of its state (0 or 2).  Controls: the
-    law, omega_n (``k_p = omega_n^2``, ``k_v = 2 omega_n``), k_i, a payload
-    (kg added to m2, unknown to the laws), the friction of Problem 4.4-6, a
-    constant disturbance (N m per joint) and a torque limit (200: none).
-    Top: |e_i| on a log axis; bottom: the torques, scaled to t >= ``after`` s
-    so the kick at t = 0 does not squash the rest (its peak is in the text).
+    ``laws`` maps a label to ``(law, n_state)``, a law of the notebook taking ``p = [k_p, k_v, k_i]``
+    and the size of its state.  Controls: the law, omega_n (critical damping), k_i, a payload (kg
+    added to m2, unknown to the laws), the friction of Problem 4.4-6, a disturbance (N m per joint),
+    a torque limit (200: none).  Top |e_i| (log); bottom the torques, scaled to t >= ``after`` s.
     """
     fig, (ax_e, ax_t) = figures.new_figure(2, 1, width=9.0, height_per_row=2.8)
     e_lines = [ax_e.semilogy([], [], lw=1.1, label=f"joint {i + 1}")[0] for i in range(2)]
@@ -393,12 +368,9 @@ def _H(kp, kv, w, derivative=0):
 
 @register("4.4-1")
 def check_4_4_1(H2_critical=None, w_peak=None, sup_H=None, sup_sH=None):
-    """Problem 4.4-1: the steps to (4.4.30) and (4.4.32), as sympy expressions.
-
-    ``H2_critical``: |H(j omega)|^2 at critical damping (omega, k_p); ``w_peak``: where
-    |j omega H| peaks, any damping (k_p, k_v); ``sup_H`` (critical damping), ``sup_sH`` (any
-    damping): the suprema.  Compared numerically at several gains.
-    """
+    """Problem 4.4-1, the steps to (4.4.30) and (4.4.32) as sympy expressions: ``H2_critical`` =
+    |H(j omega)|^2 at critical damping (omega, k_p); ``w_peak``: where |j omega H| peaks, any damping;
+    ``sup_H`` (critical damping), ``sup_sH`` (any damping): the suprema.  Compared at several gains."""
     title = "Problem 4.4-1"
     if not_done(title, H2_critical, w_peak, sup_H, sup_sH, what="H2_critical, w_peak, sup_H and sup_sH"):
         return None
@@ -431,12 +403,10 @@ def check_4_4_1(H2_critical=None, w_peak=None, sup_H=None, sup_sH=None):
 def _ct_run(omega_n, zeta=1.0, ki=0.0, plant="nominal", t_final=10.0):
     """Our reference runs of CT (ctlib's built-in law) on Example 4.4-1: the nominal arm, the
     payload of Problem 4.4-4 (m2 = 2 kg at t = 5 s) or the friction of Problem 4.4-6."""
-    arm = planar_arm()
+    arm = arms.two_link_planar(fv=0.1, fd=0.1) if plant == "friction" else planar_arm()
+    model = arm.with_params(fv1=0, fv2=0, fd1=0, fd2=0) if plant == "friction" else arm
     kp, kv = controllers.critical_gains(omega_n, zeta=zeta)
     changes = [(5.0, {"m2": 2.0})] if plant == "payload" else None
-    if plant == "friction":
-        arm = arms.two_link_planar(fv=0.1, fd=0.1)
-    model = arm.with_params(fv1=0, fv2=0, fd1=0, fd2=0) if plant == "friction" else arm
     return simulate(arm, controllers.computed_torque(model, kp, kv, ki), sinusoid_441(), t_final,
                     plant_changes=changes)
 
@@ -498,14 +468,15 @@ def check_4_4_3(delta1=None, routh_s1=None, ki_max=None):
     return c.done()
 
 
-def _study(title, answer, flag, what, measure, label, hint, keys=None, falls=None, right=None, look=None):
+def _study(title, answer, flag, key, measure, label, hint, keys=None, falls=None, right=None, look=None):
     """The shape of Problems 4.4-4..12: ``answer = {key: number, ..., flag: True/False}``.
 
     Each number is compared with ``measure(key)`` (3 %; a failure gives the hint, never our value).
     With ``falls`` (True / False) the flag is true when our numbers all fall (rise) as the key
     grows; otherwise ``right(measured) -> (truth, text)``.
     """
-    if not_done(title, answer, what=what):
+    items = ", ".join(f"{k!r}: ..." for k in keys) if keys else f"{key}: ..., ..."
+    if not_done(title, answer, what=f"{{{items}, {flag!r}: ...}}"):
         return None
     c = Checklist(title)
     values = {k: v for k, v in dict(answer).items() if k != flag}
@@ -537,8 +508,8 @@ def _study(title, answer, flag, what, measure, label, hint, keys=None, falls=Non
 def check_4_4_4(answer=None):
     """Problem 4.4-4: PD CT when m2 becomes 2 kg at t = 5 s (the controller keeps m2 = 1 kg).
     ``answer = {omega_n: max|e| for 5 <= t <= 10, ... (two or more), "larger_gains_help": bool}``."""
-    return _study("Problem 4.4-4", answer, "larger_gains_help", "{omega_n: max |e| after 5 s, ..., "
-                  "'larger_gains_help': ...}", lambda w: _ct_run(float(w), plant="payload").max_error(5.0),
+    return _study("Problem 4.4-4", answer, "larger_gains_help", "omega_n",
+                  lambda w: _ct_run(float(w), plant="payload").max_error(5.0),
                   lambda w: f"omega_n = {w:g}: max |e| for t >= 5 s", "use k_p = omega_n^2, k_v = 2 omega_n, "
                   "plant_changes=[(5.0, {'m2': 2.0})] and result.max_error(5.0)", falls=True,
                   look="how your errors change with omega_n")
@@ -552,7 +523,7 @@ def check_4_4_5(answer=None):
         helps = m["PID"] < 0.5 * m["PD"]
         return helps, (f"the integral term {'helps' if helps else 'does not help'} (it removes the "
                        "constant part: the payload's extra gravity)")
-    return _study("Problem 4.4-5", answer, "integral_helps", "{'PD': ..., 'PID': ..., 'integral_helps': ...}",
+    return _study("Problem 4.4-5", answer, "integral_helps", None,
                   lambda k: _ct_run(10.0, ki=500.0 if k == "PID" else 0.0, plant="payload").max_error(8.0),
                   lambda k: f"{k}: max |e| for t >= 8 s", "omega_n = 10 (k_p = 100, k_v = 20), k_i = 500 for "
                   "PID, the payload at 5 s, result.max_error(8.0)", keys=("PD", "PID"), right=verdict,
@@ -563,8 +534,8 @@ def check_4_4_5(answer=None):
 def check_4_4_6(answer=None):
     """Problem 4.4-6: PD CT on the arm with friction v = k = 0.1 that the controller ignores.
     ``answer = {omega_n: max|e| for 2 <= t <= 10, ..., "larger_gains_help": bool}``."""
-    return _study("Problem 4.4-6", answer, "larger_gains_help", "{omega_n: max |e| after 2 s, ..., "
-                  "'larger_gains_help': ...}", lambda w: _ct_run(float(w), plant="friction").max_error(2.0),
+    return _study("Problem 4.4-6", answer, "larger_gains_help", "omega_n",
+                  lambda w: _ct_run(float(w), plant="friction").max_error(2.0),
                   lambda w: f"omega_n = {w:g}: max |e| for t >= 2 s", "the plant has the friction, the "
                   "controller's model does not; result.max_error(2.0)", falls=True,
                   look="how your errors change with omega_n")
@@ -578,8 +549,7 @@ def check_4_4_7(answer=None):
         truth = m["PID"] < 0.1 * m["PD"]
         return truth, (f"the integral term {'removes' if truth else 'does not remove'} the friction "
                        "error: friction changes sign with the velocity, so its average is nearly zero")
-    return _study("Problem 4.4-7", answer, "integral_removes_it", "{'PD': ..., 'PID': ..., "
-                  "'integral_removes_it': ...}",
+    return _study("Problem 4.4-7", answer, "integral_removes_it", None,
                   lambda k: _ct_run(10.0, ki=500.0 if k == "PID" else 0.0, plant="friction").max_error(2.0),
                   lambda k: f"{k}: max |e| for t >= 2 s", "omega_n = 10, k_i = 500 for PID, friction in the "
                   "plant only, result.max_error(2.0)", keys=("PD", "PID"), right=verdict,
@@ -589,10 +559,8 @@ def check_4_4_7(answer=None):
 @register("4.4-8")
 def check_4_4_8(law=None, r=0.1):
     """Problem 4.4-8: exact CT in armature volts for arm plus motors (k_p = 100, k_v = 20).
-
     ``law(q, qd, eps, q_d, qd_d, qdd_d, r) -> v`` is compared with the exact law at random states
-    and simulated (:func:`simulate_motor_arm`): max |e| below 1e-4 rad after 1 s.
-    """
+    and simulated (:func:`simulate_motor_arm`): max |e| below 1e-4 rad after 1 s."""
     title = "Problem 4.4-8"
     if not_done(title, law, what="law(q, qd, eps, q_d, qd_d, qdd_d, r) returning the voltages v"):
         return None
@@ -600,7 +568,7 @@ def check_4_4_8(law=None, r=0.1):
     rng = np.random.default_rng(44)
     worst, hint = 0.0, ""
     for _ in range(5):
-        q, qd, q_d, qd_d, qdd_d = args = (*rng.uniform(-1, 1, (5, 2)),)
+        q, qd, q_d, qd_d, qdd_d = rng.uniform(-1, 1, (5, 2))
         volts = lambda kind: _motor_voltage(kind, q, qd, np.zeros(2), q_d, qd_d, qdd_d, r)  # noqa: E731
         want, got = volts("exact"), np.asarray(law(q, qd, np.zeros(2), q_d, qd_d, qdd_d, r), float)
         err = float(np.abs(got - want).max() / max(np.abs(want).max(), 1e-9))
@@ -623,7 +591,7 @@ def check_4_4_8(law=None, r=0.1):
 
 def _gear_check(title, answer, kind, flag, worse_as_r_decreases, ki=0.0):
     answer = None if answer is None else {(k if k == flag else float(k)): v for k, v in dict(answer).items()}
-    return _study(title, answer, flag, f"{{r: max |e| for t >= 1 s, ..., {flag!r}: ...}}",
+    return _study(title, answer, flag, "r",
                   lambda r: _motor_error(kind, float(r), ki), lambda r: f"r = {r:g}: max |e|",
                   "check your law (k_p = 100, k_v = 20), simulate_motor_arm(law, r) and result.max_error(1.0)",
                   falls=worse_as_r_decreases, look="how your errors change with r")
@@ -664,8 +632,7 @@ def check_4_4_12(answer=None):
     answer = None if answer is None else {(k if isinstance(k, str) else float(k)): v for k, v in dict(answer).items()}
     ks = sorted(k for k in (answer or {}) if not isinstance(k, str))
     stable = bool(ks) and bool(flexible_joint_poles(ks[-1], 1.0, sensor="link").real.max() < 0)
-    return _study("Problem 4.4-12", answer, "link_sensing_stable", "{k: mean e_1 over 1..1.5 s, ..., "
-                  "'link_sensing_stable': ...}", _flexible_mean, lambda k: f"k = {k:g}: mean e_1",
+    return _study("Problem 4.4-12", answer, "link_sensing_stable", "k", _flexible_mean, lambda k: f"k = {k:g}: mean e_1",
                   "use simulate_flexible_arm(k) and the mean of e[:, 0] for t >= 1 s; compare k e_1 with the "
                   "gravity torque G_1", right=lambda m: (stable, "with link sensing the loop is "
                                                                f"{'stable' if stable else 'unstable'}"),
@@ -712,7 +679,7 @@ def check_4_4_13(case=None, Delta=None, d=None):
         for _ in range(3)]
     hints = {"Delta": "Delta = I - M^-1 M_hat (4.4.45)",
              "d": "d = Delta qdd_d + M^-1 (N - N_hat) with tau_d = 0 (4.4.46)-(4.4.47)"}
-    for name, got, want, shape in (("Delta", Delta, _polar_case(case)[0], (2, 2)), ("d", d, _polar_case(case)[1], (2, 1))):
+    for name, got, want, shape in zip(("Delta", "d"), (Delta, d), _polar_case(case), ((2, 2), (2, 1))):
         try:
             got = sp.Matrix(got)
             if not c.check(got.shape == shape, f"{name} has shape {shape}", f"{name} should have shape {shape}, "
