@@ -23,7 +23,7 @@ from .controllers import Controller
 from .course import figures
 from .course.checks import Checklist, close, not_done, register
 from .course.dashboards import Dashboard
-from .course.setups import planar_arm, sinusoid_441
+from .course.setups import example, planar_arm, sinusoid_441
 from .simulate import simulate
 
 __all__ = ["polar_arm_model", "Motor", "simulate_motor_arm", "Shaft", "flexible_joint_poles", "simulate_flexible_arm",
@@ -164,8 +164,7 @@ def flexible_joint_poles(k, J_link, kp=100.0, kv=20.0, sensor="motor", shaft=Non
                   [-k / J_link, -b / J_link, k / J_link, b / J_link],
                   [0.0, 0.0, 0.0, 1.0],
                   [k / Jm, b / Jm, -k / Jm, -b / Jm]])
-    cols = slice(2, 4) if sensor == "motor" else slice(0, 2)
-    A[3, cols] += np.array([-Jt * kp, -Jt * kv]) / Jm
+    A[3, [2, 3] if sensor == "motor" else [0, 1]] -= np.array([kp, kv]) * Jt / Jm      # u on the measured x
     return np.linalg.eigvals(A)
 
 
@@ -238,7 +237,7 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
     Left the joint errors, right the roots of ``s^3 + k_v s^2 + k_p s + k_i``; past ``k_i = k_p k_v``
     the title says "unstable".  Returns a :class:`ctlib.course.dashboards.Dashboard`.
     """
-    arm, ref = planar_arm(), sinusoid_441()
+    ex = example("4.4-2")                               # the arm, path, gains and tau_d of Example 4.4-2
     fig, (ax_e, ax_r) = figures.new_figure(1, 2, width=10.0, height_per_row=3.4, sharex=False)
     lines = [ax_e.plot([], [], lw=1.1, label=f"$e_{i + 1}$")[0] for i in range(2)]
     figures.style(ax_e, "time t (s)", "tracking error (rad)", legend="lower right")
@@ -247,7 +246,8 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
     figures.style(ax_r, "Re s (1/s)", "Im s (rad/s)", "roots of $s^3 + k_v s^2 + k_p s + k_i$")
 
     def update(kp=100.0, kv=20.0, ki=500.0):
-        res = simulate(arm, Controller(pid_law, [kp, kv, ki], state=arm.n), ref, t_final, dt=dt, tau_d=[1.0, 1.0])
+        res = simulate(ex.arm, Controller(pid_law, [kp, kv, ki], state=2), ex.reference, t_final, dt=dt,
+                       tau_d=ex.extra["tau_d"])
         for i, line in enumerate(lines):
             line.set_data(res.t, res.e[:, i])
         figures.fit_limits(ax_e, [0.0, t_final], [res.e])
@@ -267,7 +267,8 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
         return (f"{verdict}; largest root real part {roots.real.max():+.3g} 1/s; "
                 f"max |e| in the last second of the run {last:.3g} rad")
 
-    return Dashboard(update, fig, kp=(100.0, 10.0, 400.0, 5.0), kv=(20.0, 2.0, 60.0, 1.0), ki=(500.0, 0.0, 6000.0, 50.0))
+    kp, kv, ki = ex.gains
+    return Dashboard(update, fig, kp=(kp, 10.0, 400.0, 5.0), kv=(kv, 2.0, 60.0, 1.0), ki=(ki, 0.0, 6000.0, 50.0))
 
 
 #: Torque-limit slider value meaning "no limit".

@@ -102,6 +102,8 @@ def test_setup_is_example_441(arm, ref):
     assert ex.gains == ctl.critical_gains(10.0) == (100.0, 20.0)
     assert ex.arm is setups.planar_arm() and ex.reference is setups.sinusoid_441()
     assert np.allclose(ref(0.5)[0], [0.1, 0.0]) and np.allclose(ex.x0, 0.0)
+    ex2 = setups.example("4.4-2")
+    assert ex2.arm is ex.arm and ex2.gains == (100.0, 20.0, 500.0) and ex2.extra["tau_d"] == (1.0, 1.0)
 
 
 def test_polar_arm_mass_matrix():

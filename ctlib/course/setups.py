@@ -73,11 +73,18 @@ EXAMPLES_42_43 = {}
 
 # ===================================================================== 4.4
 def _example_441():
+    """PD computed torque, omega_n = 10 rad/s, from rest at q = 0 (the book gives no start)."""
     return Setup(arm=planar_arm(), reference=sinusoid_441(), x0=np.zeros(4), gains=(100.0, 20.0),
                  t_final=10.0, dt=1e-3)
 
 
-EXAMPLES_44 = {"4.4-1": _example_441}
+def _example_442():
+    """PD vs PID computed torque, gains (k_p, k_v, k_i), against the constant disturbance tau_d (N m)."""
+    return Setup(arm=planar_arm(), reference=sinusoid_441(), x0=np.zeros(4), gains=(100.0, 20.0, 500.0),
+                 t_final=10.0, dt=1e-3, extra={"tau_d": (1.0, 1.0)})
+
+
+EXAMPLES_44 = {"4.4-1": _example_441, "4.4-2": _example_442}
 
 # ===================================================================== 4.5
 EXAMPLES_45 = {}
