@@ -240,7 +240,7 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
     ex = example("4.4-2")                               # the arm, path, gains and tau_d of Example 4.4-2
     fig, (ax_e, ax_r) = figures.new_figure(1, 2, width=10.0, height_per_row=3.4, sharex=False)
     lines = [ax_e.plot([], [], lw=1.1, label=f"$e_{i + 1}$")[0] for i in range(2)]
-    figures.style(ax_e, "time t (s)", "tracking error (rad)", legend="lower right")
+    figures.style(ax_e, "time t (s)", "tracking error (rad)", legend="outside")
     (roots_line,) = ax_r.plot([], [], "x", ms=9, mew=2, color="k")
     ax_r.axvline(0.0, color="tab:red", lw=1)
     figures.style(ax_r, "Re s (1/s)", "Im s (rad/s)", "roots of $s^3 + k_v s^2 + k_p s + k_i$")
@@ -260,11 +260,10 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
         verdict = (f"stable: k_i = {ki:g} < k_p k_v = {bound:g}" if ki < bound else
                    f"marginal: k_i = k_p k_v = {bound:g} (roots on the imaginary axis)" if ki == bound else
                    f"unstable: k_i = {ki:g} > k_p k_v = {bound:g}")
-        if not res.ok:
-            verdict += f"; {res.status}"
-        ax_e.set_title(verdict, color="tab:green" if ki < bound else "tab:red", fontsize=10)
+        ax_e.set_title(verdict + ("" if res.ok else ", diverged"), color="tab:green" if ki < bound else "tab:red",
+                       fontsize=10)
         last = res.max_error(max(res.t[-1] - 1.0, 0.0))
-        return (f"{verdict}; largest root real part {roots.real.max():+.3g} 1/s; "
+        return (f"{verdict}{'' if res.ok else '; ' + res.status}; largest root real part {roots.real.max():+.3g} 1/s; "
                 f"max |e| in the last second of the run {last:.3g} rad")
 
     kp, kv, ki = ex.gains
@@ -324,7 +323,8 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         notes += [] if res.ok else [res.status]
         head = f"{controller}, omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})" + (
             f", k_i = {ki:g}" if "PID" in controller else "")
-        ax_e.set_title("; ".join(notes) or head, fontsize=9, color="tab:red" if notes else "black")
+        short = notes if res.ok else notes[:-1] + [res.status.split(":")[0]]      # "diverged at t = ..."
+        ax_e.set_title("; ".join(short) or head, fontsize=9, color="tab:red" if notes else "black")
         later = min(2.0, res.t[-1])
         return (f"{head}: max |e| = {res.max_error():.3g} rad, max |e| (t >= 2 s) = {res.max_error(later):.3g} "
                 f"rad, RMS e (t >= 2 s) = {res.rms_error(later):.3g} rad, peak |tau| = {res.peak_torque():.3g} "
