@@ -313,10 +313,10 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
             line.set_visible(limited)
             line.set_ydata([s * torque_limit] * 2)
         late = res.tau[res.t >= min(after, res.t[-1])]
-        figures.fit_limits(ax_t, [0.0, t_final], [late, [torque_limit, -torque_limit] if limited else []],
-                           pad=0.12)
-        notes = [f"unstable: k_i = {ki:g} >= k_p k_v = {kp * kv:g} (Routh, 4.4.42)"] * (
-            controller == "PID CT" and ki >= kp * kv)
+        figures.fit_limits(ax_t, [0.0, t_final], [late, [torque_limit, -torque_limit] if limited else []], pad=0.12)
+        notes = []
+        if controller == "PID CT" and ki >= kp * kv:
+            notes.append(f"unstable: k_i = {ki:g} >= k_p k_v = {kp * kv:g} (Routh, 4.4.42)")
         if controller == "classical PID" and ki >= kp * kv / J_CLASSICAL:
             notes.append(f"unstable by Routh (4.4.62) with J = M_11 = {J_CLASSICAL:.3g} kg m^2: "
                          f"k_i = {ki:g} >= k_v k_p / J = {kp * kv / J_CLASSICAL:.4g}")
