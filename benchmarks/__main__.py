@@ -409,10 +409,8 @@ def why(row, rows):
         return (f"Most of it is the compiled loop: 10,000 RK4 steps x 4 stages, each with M, N, "
                 f"the control law and a Cholesky solve.{table}: numpy evaluates q_d, qd_d, "
                 f"qdd_d at all 20,001 half-steps and `simulate` copies them into a table, which "
-                f"it caches by path *object* -- and `ctlib.section44.example_reference()` makes "
-                f"a new path on every call, so the 4.4 dashboards never hit that cache. What "
-                f"would close it: cache tables by the path's parameters (paths are immutable), "
-                f"or evaluate the standard paths inside the compiled loop. " + load)
+                f"it caches by the path's values (a dashboard's repeated runs reuse it). What "
+                f"would close the rest: evaluate the standard paths inside the compiled loop. " + load)
     if problem == "3":
         return ("simulate_many spreads the runs over both cores with threads; with other "
                 "users on the same two cores the second thread gains little (compare the "

@@ -2,7 +2,7 @@
 
 The notebooks' code cells are parsed (cells with IPython magics are skipped
 line by line); every ``import`` of a ctlib module and every attribute chain
-read from such a module (``s44.example_arm``, ``ctlib.paths.circle``) must
+read from such a module (``s44.figure_runs``, ``ctlib.paths.circle``) must
 exist.
 """
 import ast
@@ -48,7 +48,7 @@ def ctlib_names(tree):
 
 
 def chains(tree, aliases):
-    """Every attribute chain rooted at a module alias, e.g. ('s44', 'example_arm')."""
+    """Every attribute chain rooted at a module alias, e.g. ('s44', 'figure_runs')."""
     found = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Attribute):
