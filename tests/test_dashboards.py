@@ -113,7 +113,7 @@ def test_live_redraw_blits_what_a_full_drawing_would_show():
     dash.controls["k"].value = 0.5               # ... and shrink to a tenth: rescale again
     assert dash.full_draws == full + 2 and axes[0].get_ylim()[1] < 1.0
     assert [h["k"] for h in dash.history] == [1.0, 1.1, 1.2, 1.3, 5.0, 0.5]
-    assert axes[0].get_xlim() == (0.0, 1.0)      # x axes are never widened
+    assert axes[0].get_xlim() == (0.0, 1.0)      # the data did not leave the x axis: it stays
 
 
 def test_the_output_carries_a_static_image():

@@ -141,6 +141,7 @@ class Dashboard:
         self.controls = {name: control(spec, name) for name, spec in controls.items()}
         self.times, self.draw_times, self.render_times = [], [], []
         self.full_draws = self.blits = 0
+        self.full_reason = ""
         self.history = []
         self.text = ""
         self.error = None
@@ -197,7 +198,7 @@ class Dashboard:
         drawn = {"n": len(self.history), "values": {k: _jsonable(v) for k, v in self.values.items()},
                  "update_ms": round(1e3 * self.times[-1], 2) if self.times else None,
                  "draw_ms": round(1e3 * self.draw_times[-1], 2) if self.draw_times else None,
-                 "full_draws": self.full_draws, "blits": self.blits}
+                 "full_draws": self.full_draws, "blits": self.blits, "full_reason": self.full_reason}
         self._status.value = (f"<pre>{html.escape(self.text)}</pre>"
                               f"<span class='ctlib-drawn' hidden>{html.escape(json.dumps(drawn))}</span>")
 
@@ -240,6 +241,20 @@ class Dashboard:
                         id(ax.get_legend())))
         return tuple(key)
 
+    def _difference(self, key):
+        """Why the background is redrawn (for the record): what changed in the layout key."""
+        if self._key is None:
+            return "first drawing"
+        if len(key) != len(self._key) or key[0] != self._key[0]:
+            return "the figure's axes changed"
+        names = ("visible", "position", "x limits", "y limits", "x scale", "y scale", "x label", "y label",
+                 "left title", "right title", "lines", "collections", "patches", "texts", "images", "legend")
+        for k, (a, b) in enumerate(zip(key[3:], self._key[3:])):
+            changed = [n for n, x, y in zip(names, a, b) if x != y]
+            if changed:
+                return f"axes {k + 1}: {', '.join(changed)}"
+        return "figure size or texts"
+
     def _draw_animated(self):
         for artist in self._animated():
             if artist.get_visible():
@@ -261,24 +276,17 @@ class Dashboard:
         ``update`` may refit its axes at every call; a slider's small step then changes
         the limits a little, which would cost a full drawing (tens of ms more) and make
         the axes jitter.  So the shown limits stay while the limits ``update`` asks for
-        lie inside them and span at least half of them.  When the data leave a y axis,
-        it grows 20 % beyond them on that side, so that the next small steps fit too.
+        lie inside them and span at least half of them.  When the data leave an axis, it
+        grows 20 % beyond them on that side, so that the next small steps fit too.
         (``sticky_limits = False`` turns all this off.)
         """
         for ax, (xlim, ylim, xscale, yscale) in self._shown.items():
-            if ax not in self.fig.axes or ax.get_aspect() != "auto":
+            if ax not in self.fig.axes or (ax.get_xscale(), ax.get_yscale()) != (xscale, yscale):
                 continue
-            if (ax.get_xscale(), ax.get_yscale()) != (xscale, yscale):
-                continue
-            if ax.get_xlim() != xlim and _fits(ax.get_xlim(), xlim, log=(xscale == "log")):
-                ax.set_xlim(xlim)
-            now = ax.get_ylim()
-            if now == ylim:
-                continue
-            if _fits(now, ylim, log=(yscale == "log")):
-                ax.set_ylim(ylim)
-            else:
-                ax.set_ylim(_grown(now, ylim, log=(yscale == "log")))
+            for now, old, log, setter in ((ax.get_xlim(), xlim, xscale == "log", ax.set_xlim),
+                                          (ax.get_ylim(), ylim, yscale == "log", ax.set_ylim)):
+                if now != old:
+                    setter(old if _fits(now, old, log=log) else _grown(now, old, log=log))
 
     def _draw_live(self):
         for artist in self._animated():
@@ -286,7 +294,9 @@ class Dashboard:
         if self.sticky_limits:
             self._keep_limits()
         canvas = self.fig.canvas
-        if self._background is None or self._layout_key() != self._key:
+        key = self._layout_key()
+        if self._background is None or key != self._key:
+            self.full_reason = self._difference(key)
             canvas.draw()                       # background, then _on_draw, then one frame sent
             self.full_draws += 1
         else:

@@ -115,11 +115,13 @@ def style(ax, xlabel=None, ylabel=None, title=None, legend="upper right", ncol=1
     return ax
 
 
-def fit_limits(ax, x, ys, cap=None, pad=0.08, log=False):
+def fit_limits(ax, x, ys, cap=None, pad=0.08, log=False, decades=6):
     """Axis limits from the data (non-finite values ignored), the y range capped at +-cap.
 
-    With ``log`` the y axis is logarithmic and its lower limit is the
-    smallest positive value (for a log |e| panel).
+    With ``log`` the y axis is logarithmic (for a log |e| panel) and shows
+    from the smallest positive value, but at most ``decades`` decades below
+    the largest (an error that touches 1e-15 once would otherwise squash
+    the rest of the panel).
     """
     x = np.asarray(x, dtype=float)
     vals = np.concatenate([np.ravel(np.asarray(y, dtype=float)) for y in ys]) if len(ys) else np.zeros(0)
@@ -132,6 +134,7 @@ def fit_limits(ax, x, ys, cap=None, pad=0.08, log=False):
             lo, hi = float(vals.min()), float(vals.max())
             if cap is not None:
                 hi = min(hi, cap)
+            lo = max(lo, hi * 10.0 ** -decades)
             ax.set_ylim(lo / 2, max(hi * 2, lo * 10))
         return ax
     if not vals.size:

@@ -138,7 +138,7 @@ _JS_HELPERS = r"""
     // Record, while a slider is dragged, every status the kernel sends and every new frame.
     record(i) {
       const r = this.root(i);
-      const rec = { drawn: [], frames: [], tInput: null, last: this.figure(i) };
+      const rec = { initial: this.drawn(i), drawn: [], frames: [], tInput: null, last: this.figure(i) };
       const el = r.querySelector('.widget-html');
       const onInput = () => { if (rec.tInput === null) rec.tInput = performance.now(); };
       r.addEventListener('pointerdown', onInput, true);
@@ -297,6 +297,7 @@ class DashboardResult:
     kernel_ms: list = field(default_factory=list)  # update + redraw in the kernel, per move
     update_ms: list = field(default_factory=list)  # of which update() (the simulation)
     redraws: str = ""                              # full drawings / blits so far
+    full_reason: str = ""                          # why the last full drawing was needed
     drag: dict = field(default_factory=dict)       # steps, frames, fps, values drawn
 
     def summary(self):
@@ -531,11 +532,23 @@ def _one_move(page, i, root, control, bound_s, result):
         result.kernel_ms.append(drawn["update_ms"] + drawn["draw_ms"])
         result.update_ms.append(drawn["update_ms"])
         result.redraws = f"{drawn.get('full_draws', '?')} full / {drawn.get('blits', '?')} blit"
+        if drawn.get("full_reason"):
+            result.full_reason = drawn["full_reason"]
     if "⚠" in (status or ""):
         result.problems.append(f"status shows a caught error after moving {control['label']!r}: "
                                f"{status[:200]!r}")
         return False, status != status_before
     return True, status != status_before
+
+
+def _readout_tolerance(text):
+    """Half a unit in the last digit a slider's readout shows ("1.12" -> 0.005, "2.5e+03" -> 50)."""
+    m = re.fullmatch(r"\s*[-+\u2212]?(\d*)(?:\.(\d*))?(?:[eE]([-+]?\d+))?\s*", str(text))
+    if not m:
+        return 0.0
+    decimals = len(m.group(2) or "")
+    exponent = int(m.group(3) or 0)
+    return 0.5 * 10.0 ** (exponent - decimals)
 
 
 def _number(text):
@@ -573,21 +586,21 @@ def drag_slider(page, i, root, control, bound_s, result, steps=20, step_ms=30):
     readout = slider.locator(".widget-readout")
     final_text = readout.first.inner_text() if readout.count() else handle.get_attribute("aria-valuenow")
     final = _number(final_text)
-    step = None
     deadline = time.monotonic() + bound_s
     key = None
     while True:
         rec = page.evaluate("() => { const r = window.__ctlibRecord;"
-                            " return {drawn: r.drawn, frames: r.frames, tInput: r.tInput}; }")
+                            " return {initial: r.initial, drawn: r.drawn, frames: r.frames, tInput: r.tInput}; }")
         drawn = rec["drawn"]
         if drawn and key is None:
-            first = drawn[0]["values"]
+            first = (rec["initial"] or drawn[0])["values"]
             changed = [k for k, v in drawn[-1]["values"].items() if first.get(k) != v]
-            key = changed[0] if changed else None
+            named = [k for k in changed if k.replace("_", " ") == control["label"]]
+            key = (named or changed or [None])[0]
         if drawn and key is not None:
             last = drawn[-1]["values"][key]
-            done = (_number(last) is not None and final is not None
-                    and abs(_number(last) - final) <= 1e-3 * max(1.0, abs(final)) + 0.5 * (step or 0)) \
+            tol = _readout_tolerance(final_text) * (1 + 1e-9) + 1e-12
+            done = (_number(last) is not None and final is not None and abs(_number(last) - final) <= tol) \
                 or str(last) == str(final_text)
             if done:
                 break
@@ -703,9 +716,11 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                 fps.append(d.drag["fps"])
             ok = ("yes" if d.page_ms and statistics.median(d.page_ms) <= target_ms else
                   "no" if d.page_ms else "-")
+            why = (f" (last full: {d.full_reason})" if d.full_reason and d.full_reason != "first drawing"
+                   else "")
             lines.append(f"| {d.notebook} | {d.frontend} | {d.index} | {d.label} | "
                          f"{'live' if d.live else 'png'} | {len(d.wall_ms)} | {s['median_kernel']} | "
-                         f"{s['median_update']} | {d.redraws} | "
+                         f"{s['median_update']} | {d.redraws}{why} | "
                          f"{s['median_page']} | {s['p95_page']} | {s['max_page']} | {s['median_wall']} | "
                          f"{d.drag.get('frames', '-')} | {s['fps']} | {ok} |")
     lines.append("")
