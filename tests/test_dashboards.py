@@ -1,5 +1,6 @@
 """The dashboard wrapper, the standard figures and the exercise checklist."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -140,3 +141,33 @@ def test_a_failing_update_never_raises_into_the_widget():
     dash.update = lambda k: 1 / 0
     dash.controls["k"].value = 2.0
     assert dash.text.startswith("⚠") and "division" in dash.text and "⚠" in dash._status.value
+
+
+def test_an_html_export_shows_the_figure(tmp_path):
+    """Where no kernel is live the dashboard is a picture: nbconvert's HTML without widget
+    state shows the PNG of the output; an export with the widget state keeps the live
+    canvas's picture in it (ipympl's ``_data_url``), which the page's widget manager shows."""
+    nbformat = pytest.importorskip("nbformat")
+    nbconvert = pytest.importorskip("nbconvert")
+    nbclient = pytest.importorskip("nbclient")
+    source = ("from ctlib.course import dashboards, figures\n"
+              "fig, axes = figures.new_figure(1, 1)\n"
+              "line, = axes[0].plot([0, 1], [0, 1])\n"
+              "def update(k=1.0):\n"
+              "    line.set_ydata([0, k])\n"
+              "    return f'k = {k}'\n"
+              "dashboards.Dashboard(update, fig, k=(1.0, 0.0, 2.0, 0.1))")
+    for keep_state in (False, True):
+        nb = nbformat.v4.new_notebook()
+        nb.cells = [nbformat.v4.new_code_cell(source)]
+        nbclient.NotebookClient(nb, timeout=120, kernel_name="python3", store_widget_state=keep_state,
+                                resources={"metadata": {"path": str(tmp_path)}}).execute()
+        assert "image/png" in nb.cells[0].outputs[0]["data"]
+        html, _ = nbconvert.HTMLExporter().from_notebook_node(nb)
+        if not keep_state:
+            assert re.search(r'<img[^>]*src="data:image/png;base64,', html)
+        else:
+            states = nb.metadata["widgets"]["application/vnd.jupyter.widget-state+json"]["state"]
+            canvas = [m["state"] for m in states.values() if m["model_name"] == "MPLCanvasModel"]
+            if dashboards.LIVE:
+                assert canvas and canvas[0]["_data_url"].startswith("data:image/png;base64,")

@@ -48,6 +48,7 @@ import time
 import warnings
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 __all__ = ["Dashboard", "control", "LIVE"]
 
@@ -148,6 +149,7 @@ class Dashboard:
         self._widget = self._status = self._image = None
         self._background = self._key = None
         self._shown = {}
+        self._png = None
         self._quiet = False
         self._call(**self.values)
 
@@ -288,9 +290,12 @@ class Dashboard:
                 if now != old:
                     setter(old if _fits(now, old, log=log) else _grown(now, old, log=log))
 
-    def _draw_live(self):
+    def _mark_animated(self):
         for artist in self._animated():
             artist.set_animated(True)
+
+    def _draw_live(self):
+        self._mark_animated()
         if self.sticky_limits:
             self._keep_limits()
         canvas = self.fig.canvas
@@ -314,7 +319,6 @@ class Dashboard:
             warnings.filterwarnings("ignore", message="Passing unrecognized arguments", category=DeprecationWarning)
             manager = FigureManager(canvas, 0)
         manager.resize(*self.fig.bbox.size)     # the page's canvas gets the figure's size
-        canvas.syncing_data_url = False         # frames go to the page as they are drawn
         canvas.header_visible = False
         canvas.footer_visible = False
         canvas.toolbar_visible = False
@@ -336,20 +340,45 @@ class Dashboard:
             for c in self.controls.values():
                 c.observe(self._changed, names="value")
             self._widget = w.VBox([w.VBox(list(self.controls.values())), view, self._status])
-            self._redraw()
+            if LIVE:
+                self._first_frame(view)
+            else:
+                self._redraw()
             self._show_status()
         return self._widget
 
-    def _static_png(self):
-        """PNG of the figure as drawn last (the live canvas's pixels, or a new rendering)."""
-        if self._image is not None:
-            return self._image.value
+    def _first_frame(self, canvas):
+        """Draw the figure once without sending a frame, and give the canvas that picture.
+
+        ipympl shows the canvas's ``_data_url`` (a PNG) until the page asks for frames,
+        and an embedded copy (a notebook executed with its widget state saved) keeps
+        it: so the figure is there before the first frame and where no kernel is live.
+        From then on frames are sent as they are drawn and the picture is not kept up.
+        """
+        start = time.perf_counter()
+        self._mark_animated()
+        FigureCanvasAgg.draw(canvas)            # the Agg drawing alone (no frame): _on_draw runs
+        self.full_draws += 1
+        self._png, self._png_at = self._buffer_png(), len(self.history)
+        canvas._data_url = "data:image/png;base64," + base64.b64encode(self._png).decode("ascii")
+        canvas.syncing_data_url = False
+        self.draw_times.append(time.perf_counter() - start)
+
+    def _buffer_png(self):
         from PIL import Image
 
         buf = io.BytesIO()
         Image.fromarray(np.asarray(self.fig.canvas.buffer_rgba())).save(buf, format="png",
                                                                           compress_level=1)
         return buf.getvalue()
+
+    def _static_png(self):
+        """PNG of the figure as drawn last (the live canvas's pixels, or the PNG image)."""
+        if self._image is not None:
+            return self._image.value
+        if self._png is not None and self._png_at == len(self.history):
+            return self._png                    # nothing was drawn since
+        return self._buffer_png()
 
     def _repr_mimebundle_(self, include=None, exclude=None):
         bundle = self.widget()._repr_mimebundle_(include=include, exclude=exclude)
