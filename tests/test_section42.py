@@ -7,13 +7,13 @@ import pathlib
 import textwrap
 import time
 
-import nbformat
 import numpy as np
 import pytest
 import sympy as sp
 from matplotlib.figure import Figure
 
 import ctlib
+import notebook_code
 from ctlib import section42 as s42
 from ctlib.course import figures
 
@@ -27,12 +27,7 @@ def nb():
     """The notebook's workspace test and dashboards, executed from its cells (what a student runs)."""
     ns = {"np": np, "ctlib": ctlib, "textwrap": textwrap, "Figure": Figure,
           **{name: getattr(figures, name) for name in ("new_figure", "style", "fit_limits", "draw_planar_arm")}}
-    cells = [c.source for c in nbformat.read(NOTEBOOK, 4).cells if c.cell_type == "code"]
-    for start in NOTEBOOK_DEFINES:
-        found = [src for src in cells if src.startswith(start)]
-        assert len(found) == 1, start
-        exec(compile(found[0], str(NOTEBOOK), "exec"), ns)
-    return ns
+    return notebook_code.namespace(NOTEBOOK.name, NOTEBOOK_DEFINES, ns)
 
 
 def timed(update, **params):

@@ -7,12 +7,12 @@ import math
 import pathlib
 import time
 
-import nbformat
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
 import ctlib
+import notebook_code
 from ctlib import section43 as s43
 from ctlib.course import figures
 from ctlib.course.dashboards import Dashboard
@@ -26,12 +26,7 @@ def nb():
     """The notebook's dashboards, executed from its cells (what a student runs)."""
     ns = {"np": np, "ctlib": ctlib, "s43": s43, "Figure": Figure,
           **{name: getattr(figures, name) for name in ("new_figure", "style", "fit_limits")}}
-    cells = [c.source for c in nbformat.read(NOTEBOOK, 4).cells if c.cell_type == "code"]
-    for start in NOTEBOOK_DEFINES:
-        found = [src for src in cells if src.startswith(start)]
-        assert len(found) == 1, start
-        exec(compile(found[0], str(NOTEBOOK), "exec"), ns)
-    return ns
+    return notebook_code.namespace(NOTEBOOK.name, NOTEBOOK_DEFINES, ns)
 
 
 @pytest.fixture(scope="module")

@@ -13,12 +13,12 @@ import math
 import pathlib
 import time
 
-import nbformat
 
 import numpy as np
 import pytest
 
 import ctlib
+import notebook_code
 from ctlib import controllers, digital
 from ctlib import section45 as s45
 from ctlib.course import setups
@@ -51,12 +51,7 @@ def nb():
           "setups": setups, "dg": digital, "arm": arm, "ref": setups.sinusoid_441(), "kp": 100.0, "kv": 20.0,
           "M": arm.jit.M, "N": arm.jit.N,
           "G": arm.jit.G, "inverse_dynamics": arm.jit.inverse_dynamics}
-    cells = [c.source for c in nbformat.read(NOTEBOOK, 4).cells if c.cell_type == "code"]
-    for start in NOTEBOOK_DEFINES:
-        found = [src for src in cells if src.startswith(start)]
-        assert len(found) == 1, start
-        exec(compile(found[0], str(NOTEBOOK), "exec"), ns)
-    return ns
+    return notebook_code.namespace(NOTEBOOK.name, NOTEBOOK_DEFINES, ns)
 
 
 def timed(update, **params):
