@@ -25,6 +25,7 @@ dependencies:
   - tomli>=1.1  # only needed on Python 3.10
   - playwright>=1.40  # browser tests: drives the system's Chromium (apt-get install chromium)
   - voila>=0.5
+  - jupyterlab_widgets>=3.0.10,<3.0.14  # matches Voila 0.5's frontend modules (see pyproject.toml)
   # lab extra
   - jupyterlab>=4.0
   - pip

@@ -98,11 +98,14 @@ def voila_once(page, voila, relpath, report_dir):
 def test_a_notebook_as_a_voila_app(voila, page, report_dir):
     """Voila renders the lecture's notebook and its dashboards follow the sliders.
 
-    Voila 0.5's page restores the kernel's widgets once, after all cells ran.  On a
-    loaded 2-core machine that restore has (rarely) missed one of the dashboards' models
-    ("Error displaying widget: model not found": the page, not the kernel, lost it; a
-    reload shows it).  Then the page is loaded once more, and the first attempt, with
-    the browser console's errors, is written to the report: a retry is never silent.
+    Voila 0.5's page restores the kernel's widgets once, after all cells ran.  With a
+    widget extension built against newer JupyterLab modules than Voila shares (the
+    console says "No satisfying version ... of shared module"), that restore lost some or
+    all of the models about one load in three ("Error displaying widget: model not found";
+    a reload shows them; cf. voila-dashboards/voila#1483); pyproject.toml pins the
+    extension to one built for Voila's modules.  Should it still happen, the page is
+    loaded once more, and the first attempt, with the browser console's errors, is
+    written to the report and the latency table: a retry is never silent.
     """
     relpath = voila_notebook()
     if relpath is None:
