@@ -214,7 +214,7 @@ ROBOT_WINDUP = {"kp": 2500.0, "kv": 100.0, "ki": 20000.0, "tau_max": 35.0, "Ts":
 
 
 def _outer_loop_box(model, q, qd, qdd_d, tau_max):
-    """Per-joint bounding box of the feasible outer-loop set (the answer to Problem 4.5-4a)."""
+    """Per-joint bounding box of the feasible outer-loop set: check_4_5_4's own reference."""
     q = np.asarray(q, dtype=float)
     lim = np.broadcast_to(np.asarray(tau_max, dtype=float), q.shape)
     Minv = np.linalg.inv(model.M(q))

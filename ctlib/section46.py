@@ -182,8 +182,9 @@ _TEST_WEIGHTS = ((1.0, 0.0, 1.0), (1e4, 200.0, 1.0), (2.0, 3.0, 5.0), (400.0, 10
 def check_4_6_1(riccati_solution, show=True):
     """Problem 4.6-1: ``riccati_solution(qp, qv, r) -> (p1, p2, p4)``, P = [[p1, p2], [p2, p4]].
 
-    Checked for several weights: the residual of (4.6.6) vanishes, P > 0, and
-    K = R^-1 B^T P equals (4.6.15) and ``control.lqr``.
+    Checked for several weights: the residual of (4.6.6) vanishes, P > 0,
+    K = R^-1 B^T P equals (4.6.15) and ``control.lqr``, and the function is a
+    closed form (it also takes sympy symbols), not a call of a Riccati solver.
     """
     import control
 
@@ -212,7 +213,30 @@ def check_4_6_1(riccati_solution, show=True):
             "P is not positive definite: of the solutions pick p2 > 0 and p4 > 0")
     c.check(gains_ok, "K = R^-1 B^T P gives (4.6.15) and matches control.lqr",
             "K = R^-1 B^T P = [p2, p4] / r does not give the LQ gains")
+    c.check(_closed_form(riccati_solution),
+            "a closed form: riccati_solution also works on sympy symbols q_p, q_v, r",
+            "the exercise asks for the closed form: riccati_solution(qp, qv, r) should also work when "
+            "qp, qv, r are sympy symbols (write the square roots as ** 0.5 or sp.sqrt; a numerical "
+            "Riccati solver does not count)")
     return c.done(show)
+
+
+def _closed_form(riccati_solution):
+    """True when the function returns expressions in q_p, q_v, r that agree with its numbers."""
+    import sympy as sp
+
+    syms = sp.symbols("q_p q_v r", positive=True)
+    try:
+        exprs = [sp.sympify(x) for x in riccati_solution(*syms)]
+        if not all(e.free_symbols and e.free_symbols <= set(syms) for e in exprs):
+            return False
+        for weights in _TEST_WEIGHTS:
+            values = [float(e.subs(dict(zip(syms, weights)))) for e in exprs]
+            if not close(values, [float(x) for x in riccati_solution(*weights)], 1e-9, 1e-12):
+                return False
+    except Exception:        # a numerical solver fails on symbols: not a closed form
+        return False
+    return True
 
 
 @register("4.6-2a")

@@ -197,8 +197,8 @@ def test_robustness_dashboard_plots_the_runs_of_each_slider_setting():
 # --- exercise checks -----------------------------------------------------------------------
 
 def right_riccati(qp, qv, r):
-    p2 = math.sqrt(qp * r)
-    p4 = math.sqrt(r * (2 * p2 + qv))
+    p2 = (qp * r) ** 0.5
+    p4 = (r * (2 * p2 + qv)) ** 0.5
     return p2 * p4 / r, p2, p4
 
 
@@ -218,6 +218,20 @@ def test_check_4_6_1(capsys):
     assert "✓ A^T P + P A" in out and "not positive definite" in out
     assert not s46.check_4_6_1(lambda qp, qv, r: (1.0, 1.0))
     assert "raised ValueError" in capsys.readouterr().out
+
+
+def test_check_4_6_1_wants_the_closed_form_not_a_solver(capsys):
+    """A numerical Riccati solver passes the numbers but is not the exercise's closed form."""
+    from scipy.linalg import solve_continuous_are
+
+    def by_solver(qp, qv, r):
+        A, B = s46.double_integrator(1)
+        P = solve_continuous_are(A, B, np.diag([qp, qv]), np.array([[r]]))
+        return P[0, 0], P[0, 1], P[1, 1]
+
+    assert not s46.check_4_6_1(by_solver)
+    out = capsys.readouterr().out
+    assert "✓ A^T P + P A" in out and "should also work when" in out and "closed form" in out
 
 
 def test_check_4_6_2a(capsys):
