@@ -135,6 +135,9 @@ class Dashboard:
 
     #: Keep the axes' limits while the data fit them (see :meth:`_keep_limits`).
     sticky_limits = True
+    #: Widest live canvas (pixels): JupyterLab's output area beside an open side bar on a
+    #: 1280-pixel screen.  A wider figure is drawn at a lower resolution to fit.
+    max_width_px = 820
 
     def __init__(self, update, fig, **controls):
         self.update = update
@@ -313,6 +316,9 @@ class Dashboard:
     def _live_view(self):
         from ipympl.backend_nbagg import Canvas, FigureManager
 
+        width_in = self.fig.get_figwidth()
+        if width_in * self.fig.dpi > self.max_width_px:      # a canvas does not shrink to fit
+            self.fig.set_dpi(self.max_width_px / width_in)   # the output area as an image does
         canvas = Canvas(self.fig)
         with warnings.catch_warnings():   # ipympl 0.9-0.10's toolbar calls traitlets the old way
             warnings.filterwarnings("ignore", category=DeprecationWarning, module="traitlets")
