@@ -1,9 +1,11 @@
 """Tests of the repository itself: environment files, notebook hygiene, no local paths."""
+import ast
 import json
 import re
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 if sys.version_info >= (3, 11):
@@ -134,3 +136,38 @@ def test_no_machine_paths():
             problems += [f"{path.relative_to(ROOT)}:{n}: names {word!r}"
                          for word in forbidden if word in line]
     assert not problems, "paths of one machine in the repository:\n" + "\n".join(problems)
+
+
+def _bound_and_read(source):
+    """Names a cell binds (anywhere, arguments included) and names it reads."""
+    source = "\n".join(ln for ln in source.splitlines() if not ln.lstrip().startswith(("%", "!")))
+    tree = ast.parse(source)
+    bound, read = set(), set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            bound.add(node.name)
+        elif isinstance(node, ast.arg):
+            bound.add(node.arg)
+        elif isinstance(node, ast.Name):
+            (bound if isinstance(node.ctx, ast.Store) else read).add(node.id)
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            bound |= {(a.asname or a.name).split(".")[0] for a in node.names}
+    return bound, read
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_no_cell_needs_a_worked_solution(path):
+    """Worked solutions keep their own names: nothing outside them reads a name only a solution
+    cell defines, so the notebook still runs with the solution cells taken out (a student release)."""
+    only_in_solutions, elsewhere, problems = {}, set(), []
+    for i, cell in code_cells(load(path)):
+        bound, read = _bound_and_read("".join(cell["source"]))
+        if "solution" in cell["metadata"].get("tags", []):
+            only_in_solutions.update({n: i for n in bound - elsewhere})
+            continue
+        needed = sorted(n for n in read - bound if n in only_in_solutions and n not in elsewhere)
+        if needed:
+            problems.append(f"cell {i} reads {needed}, defined only in solution cell(s) "
+                            f"{sorted({only_in_solutions[n] for n in needed})}")
+        elsewhere |= bound
+    assert not problems, f"{path.name}: " + "; ".join(problems)
