@@ -91,33 +91,23 @@ def _jsonable(value):
         return repr(value)
 
 
-def _fits(now, old, log=False):
-    """True when the interval ``now`` lies inside ``old`` and spans at least half of it."""
-    (a, b), (c, d) = sorted(now), sorted(old)
-    if not all(np.isfinite([a, b, c, d])) or (log and min(a, c) <= 0):
-        return False
-    if log:
-        a, b, c, d = np.log10([a, b, c, d])
-    return c <= a and b <= d and (b - a) >= 0.5 * (d - c)
+def _sticky(now, old, log=False, margin=0.2):
+    """The limits to show, given those ``update`` asks for (``now``) and those shown (``old``).
 
-
-def _grown(now, old, log=False, margin=0.2):
-    """``now``, widened by ``margin`` of its span on each side where it passes ``old``."""
-    lo, hi = now
-    flip = lo > hi
+    ``old`` while ``now`` lies inside it and spans at least half of it; otherwise ``now``,
+    widened by ``margin`` of its span on each side where it passes ``old`` (in decades on a
+    log axis).  Non-finite or, on a log axis, non-positive limits are taken as they are.
+    """
     (a, b), (c, d) = sorted(now), sorted(old)
     if not all(np.isfinite([a, b, c, d])) or (log and min(a, c) <= 0):
         return now
-    f = np.log10 if log else (lambda x: x)
-    g = (lambda x: 10.0 ** x) if log else (lambda x: x)
-    fa, fb = f(a), f(b)
+    there, back = (np.log10, lambda x: 10.0 ** x) if log else (float, float)
+    fa, fb, fc, fd = (there(x) for x in (a, b, c, d))
+    if fc <= fa and fb <= fd and (fb - fa) >= 0.5 * (fd - fc):
+        return old
     span = fb - fa
-    if a < c:
-        fa -= margin * span
-    if b > d:
-        fb += margin * span
-    out = (float(g(fa)), float(g(fb)))
-    return out[::-1] if flip else out
+    out = (float(back(fa - margin * span if a < c else fa)), float(back(fb + margin * span if b > d else fb)))
+    return out[::-1] if now[0] > now[1] else out
 
 
 class Dashboard:
@@ -200,7 +190,7 @@ class Dashboard:
 
     def _show_status(self):
         """The text, plus (hidden) what was drawn: the values, their number, the times (ms)."""
-        drawn = {"n": len(self.history), "values": {k: _jsonable(v) for k, v in self.values.items()},
+        drawn = {"n": len(self.history), "values": {k: _jsonable(v) for k, v in self.history[-1].items()},
                  "update_ms": round(1e3 * self.times[-1], 2) if self.times else None,
                  "draw_ms": round(1e3 * self.draw_times[-1], 2) if self.draw_times else None,
                  "full_draws": self.full_draws, "blits": self.blits, "full_reason": self.full_reason}
@@ -218,6 +208,7 @@ class Dashboard:
 
     def _redraw(self):
         start = time.perf_counter()
+        self._png = None                        # the first frame's picture is out of date
         if self._image is not None:             # PNG mode
             self._image.value = self.render()
         else:
@@ -261,10 +252,9 @@ class Dashboard:
         return "figure size or texts"
 
     def _draw_animated(self):
-        for artist in self._animated():
+        for artist in self._animated():      # each belongs to an axes (see _animated)
             if artist.get_visible():
-                artist.axes.draw_artist(artist) if artist.axes is not None else artist.draw(
-                    self.fig.canvas.get_renderer())
+                artist.axes.draw_artist(artist)
 
     def _on_draw(self, event):
         """After any full drawing (ours, or one the browser asks for): keep the background."""
@@ -291,7 +281,7 @@ class Dashboard:
             for now, old, log, setter in ((ax.get_xlim(), xlim, xscale == "log", ax.set_xlim),
                                           (ax.get_ylim(), ylim, yscale == "log", ax.set_ylim)):
                 if now != old:
-                    setter(old if _fits(now, old, log=log) else _grown(now, old, log=log))
+                    setter(_sticky(now, old, log=log))
 
     def _mark_animated(self):
         for artist in self._animated():
@@ -365,7 +355,7 @@ class Dashboard:
         self._mark_animated()
         FigureCanvasAgg.draw(canvas)            # the Agg drawing alone (no frame): _on_draw runs
         self.full_draws += 1
-        self._png, self._png_at = self._buffer_png(), len(self.history)
+        self._png = self._buffer_png()
         canvas._data_url = "data:image/png;base64," + base64.b64encode(self._png).decode("ascii")
         canvas.syncing_data_url = False
         self.draw_times.append(time.perf_counter() - start)
@@ -382,8 +372,8 @@ class Dashboard:
         """PNG of the figure as drawn last (the live canvas's pixels, or the PNG image)."""
         if self._image is not None:
             return self._image.value
-        if self._png is not None and self._png_at == len(self.history):
-            return self._png                    # nothing was drawn since
+        if self._png is not None:
+            return self._png                    # nothing was drawn since the first frame
         return self._buffer_png()
 
     def _repr_mimebundle_(self, include=None, exclude=None):
