@@ -138,10 +138,8 @@ _JS_HELPERS = r"""
     // Record, while a slider is dragged, every status the kernel sends and every new frame.
     record(i) {
       const r = this.root(i);
-      const rec = { initial: this.drawn(i), drawn: [], frames: [], tInput: null, last: this.figure(i) };
+      const rec = { initial: this.drawn(i), drawn: [], frames: [], last: this.figure(i) };
       const el = r.querySelector('.widget-html');
-      const onInput = () => { if (rec.tInput === null) rec.tInput = performance.now(); };
-      r.addEventListener('pointerdown', onInput, true);
       const obs = new MutationObserver(() => { const d = this.drawn(i); if (d) rec.drawn.push(d); });
       if (el) obs.observe(el, { subtree: true, childList: true, characterData: true });
       let on = true;
@@ -159,7 +157,7 @@ _JS_HELPERS = r"""
         requestAnimationFrame(tick);
       };
       requestAnimationFrame(tick);
-      rec.stop = () => { on = false; obs.disconnect(); r.removeEventListener('pointerdown', onInput, true); };
+      rec.stop = () => { on = false; obs.disconnect(); };
       window.__ctlibRecord = rec;
       return true;
     },
@@ -586,11 +584,11 @@ def drag_slider(page, i, root, control, bound_s, result, steps=20, step_ms=30):
     readout = slider.locator(".widget-readout")
     final_text = readout.first.inner_text() if readout.count() else handle.get_attribute("aria-valuenow")
     final = _number(final_text)
+    tol = _readout_tolerance(final_text) * (1 + 1e-9) + 1e-12
     deadline = time.monotonic() + bound_s
     key = None
     while True:
-        rec = page.evaluate("() => { const r = window.__ctlibRecord;"
-                            " return {initial: r.initial, drawn: r.drawn, frames: r.frames, tInput: r.tInput}; }")
+        rec = page.evaluate("() => { const r = window.__ctlibRecord; return {initial: r.initial, drawn: r.drawn}; }")
         drawn = rec["drawn"]
         if drawn and key is None:
             first = (rec["initial"] or drawn[0])["values"]
@@ -599,7 +597,6 @@ def drag_slider(page, i, root, control, bound_s, result, steps=20, step_ms=30):
             key = (named or changed or [None])[0]
         if drawn and key is not None:
             last = drawn[-1]["values"][key]
-            tol = _readout_tolerance(final_text) * (1 + 1e-9) + 1e-12
             done = (_number(last) is not None and final is not None and abs(_number(last) - final) <= tol) \
                 or str(last) == str(final_text)
             if done:
@@ -611,8 +608,7 @@ def drag_slider(page, i, root, control, bound_s, result, steps=20, step_ms=30):
             break
         page.wait_for_timeout(100)
     page.wait_for_timeout(300)   # frames still on their way
-    rec = page.evaluate("() => { const r = window.__ctlibRecord; r.stop();"
-                        " return {drawn: r.drawn, frames: r.frames, tInput: r.tInput}; }")
+    rec = page.evaluate("() => { const r = window.__ctlibRecord; r.stop(); return {drawn: r.drawn, frames: r.frames}; }")
     drawn, frames = rec["drawn"], rec["frames"]
     seq = [d["n"] for d in drawn]
     if any(b <= a for a, b in zip(seq, seq[1:])):
