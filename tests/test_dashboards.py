@@ -171,3 +171,99 @@ def test_an_html_export_shows_the_figure(tmp_path):
             canvas = [m["state"] for m in states.values() if m["model_name"] == "MPLCanvasModel"]
             if dashboards.LIVE:
                 assert canvas and canvas[0]["_data_url"].startswith("data:image/png;base64,")
+
+
+def test_png_bytes_is_the_image():
+    from PIL import Image
+    import io
+    rng = np.random.default_rng(1)
+    img = rng.integers(0, 256, size=(37, 53, 4), dtype=np.uint8)
+    img[5:20] = 0                                   # a diff frame is mostly zero
+    assert np.array_equal(np.asarray(Image.open(io.BytesIO(dashboards.png_bytes(img)))), img)
+
+
+@pytest.mark.parametrize("now, old, want", [
+    ((0.0, 1.0), (0.0, 1.2), (0.0, 1.2)),            # inside and fills half: kept
+    ((0.0, 0.4), (0.0, 1.2), (0.0, 0.4)),            # fills less than half: taken
+    ((-1.0, 5.0), (-2.0, 4.0), (-2.0, 6.2)),         # passes on top: grows there, the bottom stays
+    ((-3.0, 4.0), (-2.0, 4.0), (-4.4, 4.0)),         # passes at the bottom
+    ((10.0, 11.0), (0.0, 2.0), (10.0, 11.2)),        # moved away: taken, with room where it passed
+    ((1.0, 0.0), (1.2, 0.0), (1.2, 0.0)),            # an inverted axis stays inverted
+])
+def test_sticky_limits(now, old, want):
+    assert np.allclose(dashboards._sticky(now, old), want)
+
+
+def test_sticky_limits_on_a_log_axis():
+    assert np.allclose(dashboards._sticky((1e-3, 1.0), (1e-4, 10.0), log=True), (1e-4, 10.0))
+    assert np.allclose(dashboards._sticky((1e-3, 100.0), (1e-4, 10.0), log=True), (1e-4, 10 ** 3))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_legend_outside_its_axes_is_background_and_one_inside_is_redrawn():
+    fig, axes = figures.new_figure(2, 1)
+    t = np.linspace(0.0, 1.0, 50)
+    lines = [ax.plot(t, t, label="ramp")[0] for ax in axes]
+    figures.style(axes[0], legend="outside")
+    figures.style(axes[1], legend="upper left")
+
+    def update(k=1.0):
+        for line in lines:
+            line.set_ydata(k * t)
+
+    dash = dashboards.Dashboard(update, fig, k=(1.0, 0.1, 2.0, 0.1))
+    dash.widget()
+    drawn = dash._animated()
+    assert axes[0].get_legend() not in drawn and axes[1].get_legend() in drawn
+    dash.controls["k"].value = 0.9
+    assert dash.blits == 1
+    blitted = np.asarray(fig.canvas.buffer_rgba()).copy()
+    dash._background = None
+    dash._draw_live()
+    assert np.array_equal(blitted, np.asarray(fig.canvas.buffer_rgba()))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_new_limits_keep_the_layout_unless_tick_labels_need_room():
+    fig, axes = figures.new_figure(1, 1)
+    t = np.linspace(0.0, 1.0, 50)
+    line, = axes[0].plot(t, t)
+    figures.style(axes[0], "t (s)", "y (m)")
+
+    def update(k=1.0):
+        line.set_ydata(k * t)
+        figures.fit_limits(axes[0], t, [k * t])
+
+    dash = dashboards.Dashboard(update, fig, k=(1.0, 0.1, 10000.0, 0.1))
+    dash.widget()
+    dash.sticky_limits = False                   # every new k changes the limits
+    position = axes[0].get_position().bounds
+    dash.controls["k"].value = 0.9               # tick labels "0.0" .. "0.8": as wide as before
+    assert dash.full_reason.endswith("(layout kept)") and axes[0].get_position().bounds == position
+    dash.controls["k"].value = 5000.0            # "5000": wider; the layout is made again
+    assert dash.full_draws == 3 and not dash.full_reason.endswith("(layout kept)")
+    assert axes[0].get_position().bounds != position
+    renderer = fig.canvas.get_renderer()
+    label = axes[0].yaxis.label.get_window_extent(renderer)
+    ticks = [tl.get_window_extent(renderer) for tl in dashboards.shown_tick_labels(axes[0].yaxis)]
+    assert len(ticks) >= 3
+    assert label.x0 >= 0 and all(label.x1 <= tick.x0 for tick in ticks)   # no overlap, inside the figure
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_blit_sends_the_changed_pixels_as_a_diff_frame():
+    from PIL import Image
+    import io
+    dash, _ = _ramp_dashboard()
+    canvas = dash.widget().children[1]
+    sent = []
+    canvas.send_binary = sent.append
+    dash.controls["k"].value = 1.1               # a full drawing: the whole picture
+    assert canvas._image_mode == "full" and len(sent) == 1
+    before = np.asarray(canvas.buffer_rgba()).copy()
+    dash.controls["k"].value = 1.2               # a blit: only what changed, zero elsewhere
+    assert dash.blits == 1 and canvas._image_mode == "diff" and len(sent) == 2
+    frame = np.asarray(Image.open(io.BytesIO(sent[-1])))
+    after = np.asarray(canvas.buffer_rgba())
+    changed = (after != before).any(axis=2)
+    assert changed.any() and np.array_equal(frame[changed], after[changed]) and not frame[~changed].any()

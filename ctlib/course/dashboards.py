@@ -44,13 +44,15 @@ import html
 import importlib.util
 import io
 import json
+import struct
 import time
 import warnings
+import zlib
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-__all__ = ["Dashboard", "control", "LIVE"]
+__all__ = ["Dashboard", "control", "png_bytes", "shown_tick_labels", "LIVE"]
 
 #: Live figures (ipympl) when ipympl is installed; set False to get PNG images.
 LIVE = importlib.util.find_spec("ipympl") is not None
@@ -91,23 +93,63 @@ def _jsonable(value):
         return repr(value)
 
 
+def png_bytes(rgba, level=1):
+    """PNG bytes of an RGBA image (an ``(h, w, 4)`` uint8 array), written for speed.
+
+    No row filter and run-length zlib at ``level``: about 9 ms for a 820 x 950 frame that is
+    mostly zero (a blit's diff frame), where PIL's adaptive filters at level 6 take about 40.
+    """
+    rgba = np.ascontiguousarray(rgba, dtype=np.uint8)
+    h, w, _ = rgba.shape
+    rows = np.zeros((h, 1 + 4 * w), np.uint8)          # each row: filter byte 0, then pixels
+    rows[:, 1:] = rgba.reshape(h, 4 * w)
+    packer = zlib.compressobj(level, zlib.DEFLATED, 15, 9, zlib.Z_RLE)
+    data = packer.compress(rows.tobytes()) + packer.flush()
+
+    def chunk(tag, body):
+        return struct.pack(">I", len(body)) + tag + body + struct.pack(">I", zlib.crc32(tag + body))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
+            + chunk(b"IDAT", data) + chunk(b"IEND", b""))
+
+
 def _sticky(now, old, log=False, margin=0.2):
     """The limits to show, given those ``update`` asks for (``now``) and those shown (``old``).
 
-    ``old`` while ``now`` lies inside it and spans at least half of it; otherwise ``now``,
-    widened by ``margin`` of its span on each side where it passes ``old`` (in decades on a
-    log axis).  Non-finite or, on a log axis, non-positive limits are taken as they are.
+    ``old`` while ``now`` lies inside it and spans at least half of it.  When ``now``
+    passes ``old`` on a side, that side grows to ``margin`` of ``now``'s span beyond the
+    data and the other side stays, if ``now`` still spans half of the result; otherwise
+    (and when ``now`` spans less than half of ``old``) ``now`` is taken, with the margin
+    on the sides where it passes ``old``.  In decades on a log axis.  Non-finite or, on a
+    log axis, non-positive limits are taken as they are.
     """
     (a, b), (c, d) = sorted(now), sorted(old)
     if not all(np.isfinite([a, b, c, d])) or (log and min(a, c) <= 0):
         return now
     there, back = (np.log10, lambda x: 10.0 ** x) if log else (float, float)
     fa, fb, fc, fd = (there(x) for x in (a, b, c, d))
-    if fc <= fa and fb <= fd and (fb - fa) >= 0.5 * (fd - fc):
-        return old
     span = fb - fa
-    out = (float(back(fa - margin * span if a < c else fa)), float(back(fb + margin * span if b > d else fb)))
+    if fc <= fa and fb <= fd and span >= 0.5 * (fd - fc):
+        return old
+    lo, hi = (fa - margin * span if fa < fc else fa), (fb + margin * span if fb > fd else fb)
+    if fa < fc or fb > fd:                      # the data left: grow on that side, keep the other
+        grown = (min(lo, fc), max(hi, fd))
+        if span >= 0.5 * (grown[1] - grown[0]):
+            lo, hi = grown
+    out = (float(back(lo)), float(back(hi)))
     return out[::-1] if now[0] > now[1] else out
+
+
+def shown_tick_labels(axis):
+    """The major tick labels of a matplotlib axis that lie in its view (and have text)."""
+    lo, hi = sorted(axis.get_view_interval())
+    return [label for loc, label in zip(axis.get_majorticklocs(), axis.get_majorticklabels())
+            if lo <= loc <= hi and label.get_text()]
+
+
+def _legend_texts(ax):
+    legend = ax.get_legend()
+    return None if legend is None else (id(legend), tuple(t.get_text() for t in legend.get_texts()))
 
 
 class Dashboard:
@@ -141,6 +183,7 @@ class Dashboard:
         self.error = None
         self._widget = self._status = self._image = None
         self._background = self._key = None
+        self._room = None                        # tick labels' room in the last layout
         self._shown = {}
         self._png = None
         self._quiet = False
@@ -216,13 +259,21 @@ class Dashboard:
         self.draw_times.append(time.perf_counter() - start)
 
     def _animated(self):
-        """The artists an update changes: data, texts, titles, legends (drawn over the background)."""
+        """The artists an update changes: data, texts, titles, legends (drawn over the background).
+
+        A legend outside its axes is part of the background (its texts are in the layout
+        key): no line can cross it, and drawing it costs about 6 ms a frame.
+        """
         out = []
         for ax in self.fig.axes:
             out += [*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images, ax.title]
-            if ax.get_legend() is not None:
-                out.append(ax.get_legend())
+            legend = ax.get_legend()
+            if legend is not None and self._over_axes(legend, ax):
+                out.append(legend)
         return out
+
+    def _over_axes(self, legend, ax):
+        return legend.get_window_extent(self.fig.canvas.get_renderer()).overlaps(ax.bbox)
 
     def _layout_key(self):
         """What the background shows: when it changes, the whole figure is drawn again."""
@@ -234,7 +285,7 @@ class Dashboard:
                         ax.get_title("left"), ax.get_title("right"),
                         tuple(map(id, ax.lines)), tuple(map(id, ax.collections)),
                         tuple(map(id, ax.patches)), tuple(map(id, ax.texts)), tuple(map(id, ax.images)),
-                        id(ax.get_legend())))
+                        _legend_texts(ax)))
         return tuple(key)
 
     def _difference(self, key):
@@ -255,6 +306,48 @@ class Dashboard:
         for artist in self._animated():      # each belongs to an axes (see _animated)
             if artist.get_visible():
                 artist.axes.draw_artist(artist)
+
+    _LIMITS = (2, 3)                            # where the x and y limits sit in an axes' key
+
+    def _limits_only(self, key):
+        """True when the layout key differs from the last one only in axes' limits."""
+        if self._key is None or len(key) != len(self._key) or key[:3] != self._key[:3]:
+            return False
+        strip = lambda k: tuple(v for i, v in enumerate(k) if i not in self._LIMITS)
+        return all(strip(a) == strip(b) for a, b in zip(key[3:], self._key[3:]))
+
+    def _tick_room(self):
+        """Per axes, the widest y and tallest x tick label drawn (pixels)."""
+        renderer = self.fig.canvas.get_renderer()
+        return [(max((t.get_window_extent(renderer).width for t in shown_tick_labels(ax.yaxis)), default=0.0),
+                 max((t.get_window_extent(renderer).height for t in shown_tick_labels(ax.xaxis)), default=0.0))
+                for ax in self.fig.axes]
+
+    def _draw_in_layout(self):
+        """Draw the whole figure keeping the last layout; False if new tick labels need more room.
+
+        The layout (constrained) is half the cost of a full drawing.  When only limits
+        changed, the figure is drawn with the axes where they are; if no tick label is
+        now wider (y) or taller (x) than those the layout was made for, that drawing is
+        sent.  Otherwise nothing is sent and the caller draws with a new layout, so labels
+        never overlap.
+        """
+        if self._room is None:
+            return False
+        canvas, engine = self.fig.canvas, self.fig.get_layout_engine()
+        self.fig.set_layout_engine("none")
+        try:
+            FigureCanvasAgg.draw(canvas)        # no frame yet; _on_draw keeps the background
+        finally:
+            self.fig.set_layout_engine(engine)
+        now = self._tick_room()
+        if len(now) != len(self._room) or any(w > w0 + 0.5 or h > h0 + 0.5
+                                               for (w, h), (w0, h0) in zip(now, self._room)):
+            return False
+        canvas._png_is_old = True
+        canvas.manager.refresh_all()            # send the frame drawn
+        self.full_reason += " (layout kept)"
+        return True
 
     def _on_draw(self, event):
         """After any full drawing (ours, or one the browser asks for): keep the background."""
@@ -284,6 +377,9 @@ class Dashboard:
                     setter(_sticky(now, old, log=log))
 
     def _mark_animated(self):
+        for ax in self.fig.axes:                 # a legend may have moved out of its axes
+            if ax.get_legend() is not None:
+                ax.get_legend().set_animated(False)
         for artist in self._animated():
             artist.set_animated(True)
 
@@ -295,7 +391,9 @@ class Dashboard:
         key = self._layout_key()
         if self._background is None or key != self._key:
             self.full_reason = self._difference(key)
-            canvas.draw()                       # background, then _on_draw, then one frame sent
+            if not (self._limits_only(key) and self._draw_in_layout()):
+                canvas.draw()                   # background, then _on_draw, then one frame sent
+                self._room = self._tick_room()
             self.full_draws += 1
         else:
             canvas.restore_region(self._background)
@@ -304,7 +402,9 @@ class Dashboard:
             self.blits += 1
 
     def _live_view(self):
-        from ipympl.backend_nbagg import Canvas, FigureManager
+        from ipympl.backend_nbagg import FigureManager
+
+        Canvas = _fast_canvas()
 
         width_in = self.fig.get_figwidth()
         if width_in * self.fig.dpi > self.max_width_px:      # a canvas does not shrink to fit
@@ -355,18 +455,14 @@ class Dashboard:
         self._mark_animated()
         FigureCanvasAgg.draw(canvas)            # the Agg drawing alone (no frame): _on_draw runs
         self.full_draws += 1
+        self._room = self._tick_room()
         self._png = self._buffer_png()
         canvas._data_url = "data:image/png;base64," + base64.b64encode(self._png).decode("ascii")
         canvas.syncing_data_url = False
         self.draw_times.append(time.perf_counter() - start)
 
     def _buffer_png(self):
-        from PIL import Image
-
-        buf = io.BytesIO()
-        Image.fromarray(np.asarray(self.fig.canvas.buffer_rgba())).save(buf, format="png",
-                                                                          compress_level=1)
-        return buf.getvalue()
+        return png_bytes(np.asarray(self.fig.canvas.buffer_rgba()))
 
     def _static_png(self):
         """PNG of the figure as drawn last (the live canvas's pixels, or the PNG image)."""
@@ -381,3 +477,39 @@ class Dashboard:
         bundle = dict(bundle or {})
         bundle["image/png"] = base64.b64encode(self._static_png()).decode("ascii")
         return bundle
+
+
+_CANVAS = None
+
+
+def _fast_canvas():
+    """ipympl's canvas widget, sending its frames as :func:`png_bytes` (made once)."""
+    global _CANVAS
+    if _CANVAS is None:
+        from ipympl.backend_nbagg import Canvas
+
+        class FastCanvas(Canvas):
+            """ipympl's ``Canvas`` whose frames are encoded by :func:`png_bytes`.
+
+            The same frame as matplotlib's ``get_diff_image`` (webagg): the whole picture
+            after a full drawing, else only the pixels that changed (zero elsewhere).
+            """
+
+            def get_diff_image(self):
+                if not self._png_is_old:
+                    return None
+                pixels = np.asarray(self.get_renderer().buffer_rgba())
+                now = pixels.view(np.uint32).squeeze(2)
+                if (self._force_full or now.shape != self._last_buff.shape
+                        or (pixels[:, :, 3] != 255).any()):
+                    self.set_image_mode("full")
+                    out = now
+                else:
+                    self.set_image_mode("diff")
+                    out = np.where(now != self._last_buff, now, 0)
+                self._last_buff = now.copy()
+                self._force_full = self._png_is_old = False
+                return png_bytes(out.view(np.uint8).reshape(*out.shape, 4))
+
+        _CANVAS = FastCanvas
+    return _CANVAS
