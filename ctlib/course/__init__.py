@@ -5,11 +5,12 @@ Each idea has one contract:
 * :mod:`ctlib.course.setups` - the book's examples (arm, path, start, gains), each written once;
 * :mod:`ctlib.course.figures` - the figure factory and the house style;
 * :mod:`ctlib.course.dashboards` - sliders around a plain ``update(**params)`` function;
+* :mod:`ctlib.course.motion` - the arm in motion at time t, linked to the time plots;
 * :mod:`ctlib.course.checks` - the exercise checks, registered by problem number
   (reached from a notebook as ``ctlib.exercises.check_4_2_1``).
 
 The library proper (dynamics, paths, simulation, laws) never imports from here.
 """
-from . import checks, dashboards, figures, setups
+from . import checks, dashboards, figures, motion, setups
 
-__all__ = ["checks", "dashboards", "figures", "setups"]
+__all__ = ["checks", "dashboards", "figures", "motion", "setups"]

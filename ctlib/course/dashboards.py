@@ -30,6 +30,10 @@ The contract:
   ``dash.history`` lists the values drawn, in order.
 * Where no kernel is live (an HTML export, a notebook opened without running
   it), the output carries a PNG of the figure, so the page is not blank.
+* With ``motion=`` (a :class:`ctlib.course.motion.Motion`) the arm moves: a play
+  button, a speed choice and a time slider (ms) show the run at time t, and only
+  the arm and the time markers are drawn again for each frame.  A new gain
+  re-simulates and carries on from the same time.
 * ``dash.times`` holds the duration of every ``update`` call and
   ``dash.draw_times`` of every redraw, in seconds; ``dash.full_draws`` and
   ``dash.blits`` count the two kinds of redraw.
@@ -171,11 +175,19 @@ class Dashboard:
     #: 1280-pixel screen.  A wider figure is drawn at a lower resolution to fit.
     max_width_px = 820
 
-    def __init__(self, update, fig, **controls):
+    #: Milliseconds between frames while playing (25 frames per second).
+    frame_interval_ms = 40
+    SPEEDS = {"real time": 1.0, "1/2 speed": 0.5, "1/4 speed": 0.25, "1/10 speed": 0.1}
+
+    def __init__(self, update, fig, motion=None, **controls):
         self.update = update
         self.fig = fig
+        self.motion = motion
         self.controls = {name: control(spec, name) for name, spec in controls.items()}
-        self.times, self.draw_times, self.render_times = [], [], []
+        self.times, self.draw_times, self.render_times, self.frame_times = [], [], [], []
+        self.frames = 0
+        self.clock = self.play = self.speed = None
+        self._frame_background = None
         self.full_draws = self.blits = 0
         self.full_reason = ""
         self.history = []
@@ -210,6 +222,8 @@ class Dashboard:
         self.error = None
         try:
             self.text = self.update(**params) or ""
+            if self.motion is not None:
+                self.motion.show(self.motion.time)   # the same instant of the new run
         except Exception as exc:        # a widget never shows a traceback
             self.error = exc
             self.text = f"⚠ {exc}"
@@ -224,6 +238,7 @@ class Dashboard:
             return
         self._call(**self.values)
         if self._widget is not None:
+            self._clock_range()
             try:
                 self._redraw()
             except Exception as exc:    # e.g. a limit matplotlib refuses: say so, no traceback
@@ -231,12 +246,38 @@ class Dashboard:
                 self.text = f"⚠ the figure could not be drawn: {exc}"
             self._show_status()
 
+    def _time_changed(self, change):
+        """A frame: the play button or the time slider moved (ms)."""
+        start = time.perf_counter()
+        self.motion.show(change["new"] / 1e3)
+        if self._widget is not None:
+            try:
+                self._draw_frame()
+            except Exception as exc:
+                self.error = exc
+                self.text = f"⚠ the figure could not be drawn: {exc}"
+        self.frames += 1
+        self.frame_times.append(time.perf_counter() - start)
+        self._show_status()
+
+    def _clock_range(self):
+        """The time slider and play button span the run (after an update changed its length)."""
+        if self.clock is None:
+            return
+        end = int(round(1e3 * self.motion.duration))
+        for w in (self.play, self.clock):
+            if w.max != end:
+                w.max = end
+
     def _show_status(self):
         """The text, plus (hidden) what was drawn: the values, their number, the times (ms)."""
         drawn = {"n": len(self.history), "values": {k: _jsonable(v) for k, v in self.history[-1].items()},
                  "update_ms": round(1e3 * self.times[-1], 2) if self.times else None,
                  "draw_ms": round(1e3 * self.draw_times[-1], 2) if self.draw_times else None,
                  "full_draws": self.full_draws, "blits": self.blits, "full_reason": self.full_reason}
+        if self.motion is not None:
+            drawn.update(t_ms=self.clock.value if self.clock is not None else None, frames=self.frames,
+                         frame_ms=round(1e3 * self.frame_times[-1], 2) if self.frame_times else None)
         self._status.value = (f"<pre>{html.escape(self.text)}</pre>"
                               f"<span class='ctlib-drawn' hidden>{html.escape(json.dumps(drawn))}</span>")
 
@@ -303,9 +344,30 @@ class Dashboard:
         return "figure size or texts"
 
     def _draw_animated(self):
+        """Draw the changing artists over the background; the moving arm last, over a kept copy."""
+        moving = set(self.motion.artists()) if self.motion is not None else set()
         for artist in self._animated():      # each belongs to an axes (see _animated)
+            if artist.get_visible() and artist not in moving:
+                artist.axes.draw_artist(artist)
+        if moving:
+            self._frame_background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+            self._draw_moving()
+
+    def _draw_moving(self):
+        for artist in self.motion.artists():
             if artist.get_visible():
                 artist.axes.draw_artist(artist)
+
+    def _draw_frame(self):
+        """Redraw only the arm and the time markers (over the figure as last drawn)."""
+        if self._image is not None:              # PNG mode
+            self._image.value = self.render()
+        elif self._frame_background is None or self._layout_key() != self._key:
+            self._draw_live()
+        else:
+            self.fig.canvas.restore_region(self._frame_background)
+            self._draw_moving()
+            self.fig.canvas.blit(self.fig.bbox)
 
     _LIMITS = (2, 3)                            # where the x and y limits sit in an axes' key
 
@@ -435,13 +497,38 @@ class Dashboard:
                 self._image = view = w.Image(format="png")
             for c in self.controls.values():
                 c.observe(self._changed, names="value")
-            self._widget = w.VBox([w.VBox(list(self.controls.values())), view, self._status])
+            rows = [w.VBox(list(self.controls.values()))]
+            if self.motion is not None:
+                rows.append(self._player())
+            self._widget = w.VBox([*rows, view, self._status])
             if LIVE:
                 self._first_frame(view)
             else:
                 self._redraw()
             self._show_status()
         return self._widget
+
+    def _player(self):
+        """Play button, speed and time slider (ms), linked in the page so playing needs no kernel clock."""
+        import ipywidgets as w
+
+        end = int(round(1e3 * self.motion.duration))
+        now = end if self.motion.time is None else int(round(1e3 * self.motion.time))
+        step = self.frame_interval_ms
+        self.play = w.Play(value=now, min=0, max=end, step=step, interval=step, description="play")
+        self.clock = w.IntSlider(value=now, min=0, max=end, step=1, description="t (ms)",
+                                 continuous_update=True, layout=w.Layout(width="420px"),
+                                 style={"description_width": "initial"})
+        self.speed = w.Dropdown(options=list(self.SPEEDS.items()), value=1.0, description="speed",
+                                layout=w.Layout(width="180px"))
+        w.jslink((self.play, "value"), (self.clock, "value"))
+
+        def set_speed(change):
+            self.play.step = max(1, int(round(step * change["new"])))
+
+        self.speed.observe(set_speed, names="value")
+        self.clock.observe(self._time_changed, names="value")
+        return w.HBox([self.play, self.speed, self.clock])
 
     def _first_frame(self, canvas):
         """Draw the figure once without sending a frame, and give the canvas that picture.
@@ -465,12 +552,30 @@ class Dashboard:
         return png_bytes(np.asarray(self.fig.canvas.buffer_rgba()))
 
     def _static_png(self):
-        """PNG of the figure as drawn last (the live canvas's pixels, or the PNG image)."""
+        """PNG of the figure as drawn last (the live canvas's pixels, or the PNG image).
+
+        With a motion, the arm at a few instants (:meth:`ctlib.course.motion.Motion.strip`)
+        is added below the figure: where no kernel is live the run is a static strip.
+        """
         if self._image is not None:
-            return self._image.value
-        if self._png is not None:
-            return self._png                    # nothing was drawn since the first frame
-        return self._buffer_png()
+            png = self._image.value
+        elif self._png is not None:
+            png = self._png                     # nothing was drawn since the first frame
+        else:
+            png = self._buffer_png()
+        if self.motion is None:
+            return png
+        from PIL import Image
+
+        strip = self.motion.strip(width=self.fig.get_figwidth())
+        strip.set_dpi(self.fig.dpi)
+        canvas = FigureCanvasAgg(strip)
+        canvas.draw()
+        top = np.asarray(Image.open(io.BytesIO(png)).convert("RGBA"))
+        bottom = np.asarray(canvas.buffer_rgba())
+        width = max(top.shape[1], bottom.shape[1])
+        pad = lambda a: np.pad(a, ((0, 0), (0, width - a.shape[1]), (0, 0)), constant_values=255)
+        return png_bytes(np.vstack([pad(top), pad(bottom)]))
 
     def _repr_mimebundle_(self, include=None, exclude=None):
         bundle = self.widget()._repr_mimebundle_(include=include, exclude=exclude)
