@@ -4,9 +4,15 @@
     python3 dev.py lab                   # open JupyterLab on notebooks/
     python3 dev.py test [pytest args]    # run every test and every notebook
 
-Both create (or reuse) the virtual environment ``.venv`` next to this file and
+For instructors (tools/release.py):
+
+    python3 dev.py release               # release/student/: the notebooks without worked solutions
+    python3 dev.py html                  # release/html/: those notebooks executed, as web pages
+
+`lab`, `test` and `html` create (or reuse) the virtual environment ``.venv`` next to this file and
 install the project into it, editable, with the extra the command needs
-(``pip install -e ".[lab]"`` / ``".[test]"``). They re-install only when
+(``pip install -e ".[lab]"`` / ``".[test]"``; `html` uses the test extra, which has
+nbconvert). `release` needs no environment (standard library only). They re-install only when
 ``pyproject.toml`` or the set of extras changed: a stamp file inside ``.venv``
 holds a hash of both. Standard library only; Linux, macOS and Windows (there,
 ``py dev.py ...``).
@@ -24,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 STAMP = VENV / "ctlib-dev-stamp.json"
-EXTRAS = {"lab": ["lab"], "test": ["test"]}  # extras each command needs
+EXTRAS = {"lab": ["lab"], "test": ["test"], "html": ["test"]}  # extras each command needs
 
 # The environment the tests need (conftest.py gives it to plain `pytest` too).
 TEST_ENV = {
@@ -147,15 +153,34 @@ def test(args):
     return call([venv_python(), "-m", "pytest", *args], env=env)
 
 
+def release(args):
+    """Write release/student/ with this Python (the standard library is enough)."""
+    from tools.release import main as release_main
+    return release_main(["student"])
+
+
+def html(args):
+    """Execute the student notebooks in .venv and write them as HTML pages to release/html/."""
+    say("building the student release, then executing each notebook (a minute or two)")
+    return call([venv_python(), "-m", "tools.release", "html"])
+
+
+USAGE = """usage: python3 dev.py lab [jupyter lab args]
+       python3 dev.py test [pytest args]
+       python3 dev.py release
+       python3 dev.py html"""
+
+
 def main(argv):
-    if not argv or argv[0] not in EXTRAS:
-        print("usage: python3 dev.py lab [jupyter lab args]\n"
-              "       python3 dev.py test [pytest args]", file=sys.stderr)
+    commands = {"lab": lab, "test": test, "release": release, "html": html}
+    if not argv or argv[0] not in commands or (argv[0] in ("release", "html") and argv[1:]):
+        print(USAGE, file=sys.stderr)
         return 2
     command, args = argv[0], argv[1:]
-    ensure_venv()
-    ensure_installed(command)
-    return {"lab": lab, "test": test}[command](args)
+    if command in EXTRAS:
+        ensure_venv()
+        ensure_installed(command)
+    return commands[command](args)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ dependencies:
   - ipykernel>=6.25
   - nbformat>=5.9
   - pyyaml>=6.0
+  - nbconvert>=7.0  # python3 dev.py html (executed notebooks as web pages)
   - tomli>=1.1  # only needed on Python 3.10
   - playwright>=1.40  # browser tests: drives the system's Chromium (apt-get install chromium)
   - voila>=0.5
