@@ -6,7 +6,9 @@ canvases included, but with no page attached), finds the dashboards the cells bu
 moves each one's first slider (or dropdown) as the browser tests do: 8 steps up, then a
 drag across the range in 20 steps.  For every move it reports the Dashboard's own
 timings: ``update`` (the simulation and setting line data) and the redraw (a blit, or a
-full drawing when limits or labels changed), with the frame's PNG encoding.  The browser
+full drawing when limits or labels changed), with the frame's PNG encoding.  A dashboard
+that plays the arm (``motion=``) is also played for 100 frames (4 s at 25 frames a second)
+and the kernel time per frame is reported.  The browser
 tests (``tests/browser/``) measure the same callbacks from the page, plus the transport.
 
     python -m benchmarks.dashboards                # all six notebooks (about a minute)
@@ -88,7 +90,19 @@ def measure(dash):
     tot = sorted(u + r for u, r in zip(upd, red))
     p95 = tot[min(len(tot) - 1, int(round(0.95 * (len(tot) - 1))))] if tot else float("nan")
     return (name, len(upd), statistics.median(upd), statistics.median(red), statistics.median(tot), p95,
-            dash.full_draws - f0, dash.blits - b0, dash.full_reason)
+            dash.full_draws - f0, dash.blits - b0, dash.full_reason, play(dash))
+
+
+def play(dash, frames=100):
+    """Play the run (a dashboard with a motion): median and p95 kernel time per frame (ms), or None."""
+    if dash.motion is None:
+        return None
+    n0 = len(dash.frame_times)
+    step = dash.frame_interval_ms
+    for ms in range(0, min(dash.clock.max, frames * step) + 1, step):
+        dash.clock.value = ms
+    got = sorted(1e3 * t for t in dash.frame_times[n0:])
+    return len(got), statistics.median(got), got[min(len(got) - 1, int(round(0.95 * (len(got) - 1))))]
 
 
 def main(argv=None):
@@ -106,17 +120,18 @@ def main(argv=None):
     if args.notebooks:
         paths = [p for p in paths if any(p.name.startswith(n) for n in args.notebooks)]
     print("| notebook | dashboard | control | moves | update (ms) | redraw (ms) | kernel median (ms) "
-          "| kernel p95 (ms) | redraws | last full drawing |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| kernel p95 (ms) | redraws | last full drawing | play: frame median / p95 (ms) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     medians = []
     for path in paths:
         print(f"running {path.name} ...", file=sys.stderr, flush=True)
         dashes, _ = run_notebook(path)
         for k, dash in enumerate(dashes, 1):
-            name, n, u, r, tot, p95, full, blit, why = measure(dash)
+            name, n, u, r, tot, p95, full, blit, why, frames = measure(dash)
             medians.append(tot)
+            played = "" if frames is None else f"{frames[0]} frames: {frames[1]:.1f} / {frames[2]:.1f}"
             print(f"| {path.name[:3]} | {k} | {name} | {n} | {u:.1f} | {r:.1f} | {tot:.1f} | {p95:.1f} "
-                  f"| {full} full / {blit} blit | {why if full else ''} |", flush=True)
+                  f"| {full} full / {blit} blit | {why if full else ''} | {played} |", flush=True)
     if medians:
         print(f"\n{len(medians)} dashboards: kernel median per dashboard: median {statistics.median(medians):.1f} ms, "
               f"max {max(medians):.1f} ms; {sum(m <= 30 for m in medians)} of {len(medians)} at most 30 ms")
