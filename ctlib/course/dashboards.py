@@ -528,7 +528,9 @@ class Dashboard:
 
         self.speed.observe(set_speed, names="value")
         self.clock.observe(self._time_changed, names="value")
-        return w.HBox([self.play, self.speed, self.clock])
+        box = w.HBox([self.play, self.speed, self.clock])
+        box.add_class("ctlib-player")           # the browser tests tell it from the update's controls
+        return box
 
     def _first_frame(self, canvas):
         """Draw the figure once without sending a frame, and give the canvas that picture.

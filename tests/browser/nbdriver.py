@@ -213,12 +213,39 @@ _JS_HELPERS = r"""
       this.tag();
       return this.dashboards().map((el, i) => [i + 1, this.figure(i + 1) !== null]).filter(x => !x[1]).map(x => x[0]);
     },
+    // The controls update() takes (not the play button, speed and time slider of a motion).
     labels(i) {
       const r = this.root(i);
-      return [...r.querySelectorAll('.widget-slider, .widget-hslider, .widget-dropdown')].map(c => {
+      return [...r.querySelectorAll('.widget-slider, .widget-hslider, .widget-dropdown')]
+        .filter(c => !c.closest('.ctlib-player')).map(c => {
         const l = c.querySelector('.widget-label');
         return { kind: c.matches('.widget-dropdown') ? 'dropdown' : 'slider', label: l ? l.textContent.trim() : '' };
       });
+    },
+    hasPlayer(i) { const r = this.root(i); return !!(r && r.querySelector('.ctlib-player .widget-play button')); },
+    // Press play and record, until stopped, every frame the canvas gets (time, pixel hash)
+    // and every instant the kernel says it drew (t_ms of its hidden status).
+    playRecord(i) {
+      const r = this.root(i);
+      const c = this.canvas(i);
+      const rec = { frames: [], times: [], start: performance.now() };
+      const el = r.querySelector('.widget-html');
+      const obs = new MutationObserver(() => { const d = this.drawn(i); if (d && d.t_ms !== undefined) rec.times.push(d.t_ms); });
+      if (el) obs.observe(el, { subtree: true, childList: true, characterData: true });
+      let on = true, seen = c ? (c.__ctlibFrames || 0) : 0;
+      const tick = () => {
+        if (!on) return;
+        if (c) {
+          const frames = c.__ctlibFrames || 0;
+          if (frames !== seen) { seen = frames; rec.frames.push([c.__ctlibLast, canvasHash(c)]); }
+        }
+        requestAnimationFrame(tick);
+      };
+      requestAnimationFrame(tick);
+      rec.stop = () => { on = false; obs.disconnect(); };
+      window.__ctlibPlay = rec;
+      r.querySelector('.ctlib-player .widget-play button').click();
+      return true;
     },
     // Arm the latency probe: input time (keydown/change, capture phase) and the time the
     // figure's image bytes first differ (a MutationObserver re-reads the <img> each time).
@@ -297,6 +324,7 @@ class DashboardResult:
     redraws: str = ""                              # full drawings / blits so far
     full_reason: str = ""                          # why the last full drawing was needed
     drag: dict = field(default_factory=dict)       # steps, frames, fps, values drawn
+    play: dict = field(default_factory=dict)       # a motion played: frames, fps, instants drawn
 
     def summary(self):
         def stat(xs, f):
@@ -627,6 +655,34 @@ def drag_slider(page, i, root, control, bound_s, result, steps=20, step_ms=30):
                    "key": key, "final": final_text}
 
 
+def play_dashboard(page, i, result, seconds=2.0):
+    """Press play on a dashboard that animates the arm; check that it moves; report fps.
+
+    While it plays, every new canvas frame is hashed and every instant the kernel drew is
+    read from its status.  Problems: fewer than 5 frames, frames whose pixels repeat (the
+    arm did not move), or instants that do not increase (the time marker went back or
+    stood still).  Pauses the player afterwards (its play/pause button).
+    """
+    if not _js(page, "(i) => window.__ctlibHelpers.hasPlayer(i)", i):
+        return
+    _js(page, "(i) => window.__ctlibHelpers.playRecord(i)", i)
+    page.wait_for_timeout(int(seconds * 1000))
+    rec = page.evaluate("() => { const r = window.__ctlibPlay; r.stop();"
+                        " return {frames: r.frames, times: r.times}; }")
+    page.locator(f'[{DASH_ATTR}="{i}"] .ctlib-player .widget-play button').first.click()   # play/pause: pause
+    frames, times = rec["frames"], rec["times"]
+    hashes = [h for _, h in frames]
+    fps = (len(frames) - 1) / ((frames[-1][0] - frames[0][0]) / 1000.0) if len(frames) >= 2 and frames[-1][0] > frames[0][0] else None
+    result.play = {"frames": len(frames), "fps": fps, "instants": len(times),
+                   "distinct": len(set(hashes)), "t_ms": times[:1] + times[-1:]}
+    if len(frames) < 5:
+        result.problems.append(f"play: only {len(frames)} frames in {seconds:g} s")
+    elif len(set(hashes)) < 0.8 * len(hashes):
+        result.problems.append(f"play: the arm did not move: {len(set(hashes))} distinct pictures in {len(hashes)} frames")
+    if len(times) < 5 or any(b <= a for a, b in zip(times, times[1:])):
+        result.problems.append(f"play: the time drawn did not increase frame to frame ({times[:8]}...)")
+
+
 def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, screenshot=None,
                        drag=True):
     """Move the first control of dashboard ``i`` ``moves`` times; check figure and status."""
@@ -669,6 +725,7 @@ def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, scree
         return result
     if drag and sliders:
         drag_slider(page, i, root, sliders[0], bound_s, result)
+    play_dashboard(page, i, result)
     return result
 
 
@@ -697,19 +754,23 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
         f"| notebook | frontend | dashboard | first slider | figure | moves | kernel median (ms) | "
         f"of which update (ms) | redraws | "
         f"median (ms) | p95 (ms) | max (ms) | median wall (ms) | drag: frames | drag: fps | "
-        f"median ≤ {target_ms} ms |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"play: frames | play: fps | median ≤ {target_ms} ms |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    page, kernel, fps = [], [], []
+    page, kernel, fps, play_fps = [], [], [], []
     for nb in results:
         if not nb.dashboards:
-            lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) |" + " |" * 13)
+            lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) |" + " |" * 15)
         for d in nb.dashboards:
             s = d.summary()
             page += d.page_ms
             kernel += d.kernel_ms
             if d.drag.get("fps"):
                 fps.append(d.drag["fps"])
+            if d.play.get("fps"):
+                play_fps.append(d.play["fps"])
+            played = (f"{d.play['frames']} | {d.play['fps']:.1f}" if d.play.get("fps") else
+                      f"{d.play.get('frames', '-')} | -")
             ok = ("yes" if d.page_ms and statistics.median(d.page_ms) <= target_ms else
                   "no" if d.page_ms else "-")
             why = (f" (last full: {d.full_reason})" if d.full_reason and d.full_reason != "first drawing"
@@ -718,7 +779,7 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                          f"{'live' if d.live else 'png'} | {len(d.wall_ms)} | {s['median_kernel']} | "
                          f"{s['median_update']} | {d.redraws}{why} | "
                          f"{s['median_page']} | {s['p95_page']} | {s['max_page']} | {s['median_wall']} | "
-                         f"{d.drag.get('frames', '-')} | {s['fps']} | {ok} |")
+                         f"{d.drag.get('frames', '-')} | {s['fps']} | {played} | {ok} |")
     lines.append("")
     if page:
         srt = sorted(page)
@@ -730,6 +791,9 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
         if fps:
             lines.append(f"Dragging a slider end to end (20 steps in about 0.6 s): median {statistics.median(fps):.1f} "
                          "new figures per second.")
+        if play_fps:
+            lines.append(f"Playing the arm (2 s, 40 ms a frame): median {statistics.median(play_fps):.1f} frames "
+                         f"per second over {len(play_fps)} dashboards (slowest {min(play_fps):.1f}).")
         lines.append("")
     lines.append("median/p95/max: in the page, key press → the figure shows new pixels (an image's bytes "
                  "or a live canvas's pixels); kernel: the Dashboard's own timing of update + redraw; "

@@ -58,6 +58,11 @@ def explain(result):
     t = result.timings
     lines.append("timings: " + ", ".join(f"{k} {v:.1f}" if isinstance(v, float) else f"{k} {v}"
                                          for k, v in t.items()))
+    for d in result.dashboards:
+        if d.play:
+            fps = f"{d.play['fps']:.1f}" if d.play.get("fps") else "-"
+            lines.append(f"dashboard {d.index} played: {d.play['frames']} frames ({d.play['distinct']} distinct), "
+                         f"{fps} frames/s, instants drawn {d.play['instants']} ({d.play['t_ms']} ms)")
     return "\n".join(lines)
 
 
@@ -195,6 +200,33 @@ fig4, x4, line4 = figure()
 def update_frozen(c=1.0):
     return f"c = {c:.2f}"
 Dashboard(update_frozen, fig4, c=(1.0, 0.0, 5.0, 0.1))""",
+    # 5: a dashboard that plays the arm (ctlib.course.motion)
+    """\
+import ctlib
+from ctlib.course import motion
+arm5 = ctlib.arms.two_link_planar()
+fig5 = Figure(figsize=(6, 2.5))
+ax5e, ax5a = fig5.subplots(1, 2)
+t5 = np.linspace(0.0, 2.0, 201)
+line5, = ax5e.plot(t5, t5)
+ax5a.set(xlim=(-2.2, 2.2), ylim=(-2.2, 2.2), aspect="equal")
+view5 = motion.ArmView(ax5a, arm5)
+def update_play(a=1.0):
+    line5.set_ydata(a * np.sin(t5))
+    view5.follow(t5, np.stack([a * t5, 0.5 * t5], 1))
+    return f"a = {a:.2f}"
+Dashboard(update_play, fig5, motion=motion.Motion([view5], motion.TimeMarker([ax5e])), a=(1.0, 0.0, 5.0, 0.1))""",
+    # 6: a player whose arm stands still (no marker either): the pictures repeat
+    """\
+fig6 = Figure(figsize=(3, 2.5))
+ax6 = fig6.add_subplot()
+ax6.set(xlim=(-2.2, 2.2), ylim=(-2.2, 2.2))
+view6 = motion.ArmView(ax6, arm5)
+def update_still(a=1.0):
+    view6.follow(t5, np.zeros((len(t5), 2)))
+    ax6.set_title(f"a = {a:.2f}")
+    return f"a = {a:.2f}"
+Dashboard(update_still, fig6, motion=motion.Motion([view6]), a=(1.0, 0.0, 5.0, 0.1))""",
     # a widget whose front-end code does not exist: never renders
     """\
 class Ghost(w.DOMWidget):
@@ -226,6 +258,7 @@ def test_the_checks_catch_broken_dashboards(lab, page, workspace, report_dir):
                         bound_s=bound, moves=3)
     raises = run_in_lab(page, lab, workspace["serve"], "_selftest/cell-raises.ipynb", None,
                         bound_s=bound, moves=3)
+    print(explain(broken))
     report = ["# What the checks reported on deliberately broken notebooks", "",
               "## broken-dashboards.ipynb", "", *[f"- {p}" for p in broken.all_problems()], "",
               "## cell-raises.ipynb", "", *[f"- {p}" for p in raises.all_problems()], ""]
@@ -233,8 +266,10 @@ def test_the_checks_catch_broken_dashboards(lab, page, workspace, report_dir):
     print("\n".join(report))
 
     detail = explain(broken) + "\n" + explain(raises)
-    assert [d.index for d in broken.dashboards] == [1, 2, 3, 4], detail
-    ok, raising, traceback, frozen = broken.dashboards
+    assert [d.index for d in broken.dashboards] == [1, 2, 3, 4, 5, 6], detail
+    ok, raising, traceback, frozen, playing, still = broken.dashboards
+    assert playing.problems == [] and playing.play["frames"] >= 5 and playing.play["fps"] > 0, detail
+    assert any("play: the arm did not move" in p for p in still.problems), detail
     assert ok.problems == [] and len(ok.wall_ms) == 3, detail
     assert any("⚠ deliberate failure in update()" in p for p in raising.problems), detail
     assert any("deliberate failure in an interactive_output callback" in p for p in traceback.problems), detail
