@@ -93,6 +93,39 @@ def _ramp_dashboard():
     return dashboards.Dashboard(update, fig, k=(1.0, 0.1, 10.0, 0.1)), axes
 
 
+def agg_picture(dash):
+    """The figure as matplotlib's Agg draws it whole, nothing animated (not the dashboard's path)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    canvas = dash.fig.canvas
+    canvas.mpl_disconnect(dash._draw_cid)
+    animated = [a for a in dash._animated() + (dash.motion.artists() if dash.motion else []) if a.get_animated()]
+    for a in animated:
+        a.set_animated(False)
+    engine = dash.fig.get_layout_engine()
+    dash.fig.set_layout_engine("none")          # the axes where they are (a new layout moves them a little)
+    try:
+        FigureCanvasAgg.draw(canvas)
+        return np.asarray(canvas.buffer_rgba()).copy()
+    finally:
+        dash.fig.set_layout_engine(engine)
+        for a in animated:
+            a.set_animated(True)
+        dash._draw_cid = canvas.mpl_connect("draw_event", dash._on_draw)
+
+
+def assert_same_picture(shown, drawn, spared=40):
+    """The same picture but for rounding and a few pixels of drawing order.
+
+    Texts and legends are blended from kept sprites (within 2 of 255 levels), and a line
+    drawn over the kept background lies over the axes' spines where Agg draws it under
+    them: at most ``spared`` pixels (of ~400,000) may differ by more.  A missing, stale or
+    moved text or line differs in hundreds.
+    """
+    diff = np.abs(shown.astype(int) - drawn.astype(int)).max(axis=2)
+    off = np.argwhere(diff > 2)
+    assert len(off) <= spared, f"{len(off)} pixels differ by more than 2 of 255 (at {off[:3].tolist()} ...)"
+
+
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
 def test_live_redraw_blits_what_a_full_drawing_would_show():
     dash, axes = _ramp_dashboard()
@@ -105,6 +138,7 @@ def test_live_redraw_blits_what_a_full_drawing_would_show():
     assert dash.blits == 2 and dash.full_draws == 2
     assert axes[0].get_title() == "k = 1.3" and dash.history[-1] == {"k": 1.3}
     blitted = np.asarray(dash.fig.canvas.buffer_rgba()).copy()
+    assert_same_picture(blitted, agg_picture(dash))
     dash._background = None                      # force a full drawing of the same state
     dash._draw_live()
     assert np.array_equal(blitted, np.asarray(dash.fig.canvas.buffer_rgba()))
@@ -218,9 +252,7 @@ def test_a_legend_outside_its_axes_is_background_and_one_inside_is_redrawn():
     dash.controls["k"].value = 0.9
     assert dash.blits == 1
     blitted = np.asarray(fig.canvas.buffer_rgba()).copy()
-    dash._background = None
-    dash._draw_live()
-    assert np.array_equal(blitted, np.asarray(fig.canvas.buffer_rgba()))
+    assert_same_picture(blitted, agg_picture(dash))
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
@@ -267,3 +299,15 @@ def test_a_blit_sends_the_changed_pixels_as_a_diff_frame():
     after = np.asarray(canvas.buffer_rgba())
     changed = (after != before).any(axis=2)
     assert changed.any() and np.array_equal(frame[changed], after[changed]) and not frame[~changed].any()
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_changed_text_is_drawn_again_not_taken_from_its_sprite():
+    dash, axes = _ramp_dashboard()
+    dash.widget()
+    for k in (1.1, 1.2, 1.3):
+        dash.controls["k"].value = k
+    axes[0].get_legend().get_texts()[0].set_text("a longer ramp")    # a change update() did not make
+    axes[0].get_legend().get_texts()[0].set_color("tab:red")
+    dash._changed()
+    assert_same_picture(np.asarray(dash.fig.canvas.buffer_rgba()).copy(), agg_picture(dash))

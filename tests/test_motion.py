@@ -8,6 +8,8 @@ import pytest
 import ctlib
 from ctlib.course import dashboards, figures, motion
 
+from test_dashboards import agg_picture, assert_same_picture
+
 
 @pytest.mark.parametrize("make", [lambda: ctlib.arms.two_link_planar(a1=1.0, a2=0.7),
                                   ctlib.arms.two_link_polar, ctlib.arms.three_link_planar])
@@ -97,9 +99,7 @@ def test_a_frame_redraws_the_arm_as_a_full_drawing_would():
     assert dash.frames == 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
     assert play.marker.lines[0].get_xdata()[0] == pytest.approx(0.7)
     framed = np.asarray(dash.fig.canvas.buffer_rgba()).copy()
-    dash._background = None
-    dash._draw_live()                                           # the same state, drawn whole
-    assert np.array_equal(framed, np.asarray(dash.fig.canvas.buffer_rgba()))
+    assert_same_picture(framed, agg_picture(dash))              # the same state, drawn whole by Agg
     assert '&quot;t_ms&quot;: 700' in dash._status.value
 
 

@@ -54,7 +54,9 @@ import warnings
 import zlib
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+from matplotlib.legend import Legend
+from matplotlib.text import Text
 
 __all__ = ["Dashboard", "control", "png_bytes", "shown_tick_labels", "LIVE"]
 
@@ -144,6 +146,60 @@ def _sticky(now, old, log=False, margin=0.2):
     return out[::-1] if now[0] > now[1] else out
 
 
+class _Sprites:
+    """Texts and legends drawn once and then laid over the canvas while they stay the same.
+
+    Rendering text is most of a blit's cost (a legend of four entries: 5-15 ms on 2 cores),
+    yet titles, legends and labels rarely change from one slider step to the next.  Each is
+    drawn once on a transparent canvas; while its text, colours, font, place and size are
+    unchanged, its pixels are alpha-blended over the frame (about 0.2 ms).  A text or legend
+    that changed is drawn again.  The blend equals Agg's own drawing to within 2 of 255
+    levels (rounding).
+    """
+
+    def __init__(self):
+        self._cache = {}                          # id(artist) -> (key, rows, cols, colour * alpha, 1 - alpha)
+        self._renderer = None
+
+    @staticmethod
+    def _key(artist, box):
+        if isinstance(artist, Legend):
+            what = tuple((t.get_text(), str(t.get_color()), hash(t.get_fontproperties()))
+                         for t in artist.get_texts())
+        else:
+            what = (artist.get_text(), str(artist.get_color()), hash(artist.get_fontproperties()),
+                    artist.get_rotation(), artist.get_alpha(), artist.get_ha(), artist.get_va(),
+                    artist.get_bbox_patch() is not None, artist.get_zorder())
+        return (tuple(np.round(box.bounds, 3)), what)
+
+    def draw(self, artist, canvas):
+        renderer = canvas.get_renderer()
+        box = artist.get_window_extent(renderer)
+        key = self._key(artist, box)
+        hit = self._cache.get(id(artist))
+        if hit is None or hit[0] != key:
+            hit = self._cache[id(artist)] = (key, *self._render(artist, box, renderer))
+        _, rows, cols, paint, keep = hit
+        if paint is None:
+            return
+        dst = np.asarray(canvas.buffer_rgba())[rows, cols, :3]
+        dst[...] = (paint + dst * keep + 0.5).astype(np.uint8)
+
+    def _render(self, artist, box, renderer):
+        w, h = int(renderer.width), int(renderer.height)
+        if self._renderer is None or (self._renderer.width, self._renderer.height) != (w, h):
+            self._renderer = RendererAgg(w, h, renderer.dpi)
+        self._renderer.clear()                    # transparent
+        artist.draw(self._renderer)
+        r0, r1 = max(0, int(h - box.y1) - 3), min(h, int(h - box.y0) + 4)
+        c0, c1 = max(0, int(box.x0) - 3), min(w, int(box.x1) + 4)
+        if r1 <= r0 or c1 <= c0:
+            return slice(0, 0), slice(0, 0), None, None
+        sprite = np.asarray(self._renderer.buffer_rgba())[r0:r1, c0:c1].astype(np.float32)
+        alpha = sprite[..., 3:4] / 255.0
+        return slice(r0, r1), slice(c0, c1), sprite[..., :3] * alpha, 1.0 - alpha
+
+
 def shown_tick_labels(axis):
     """The major tick labels of a matplotlib axis that lie in its view (and have text)."""
     lo, hi = sorted(axis.get_view_interval())
@@ -196,6 +252,8 @@ class Dashboard:
         self._widget = self._status = self._image = None
         self._background = self._key = None
         self._room = None                        # tick labels' room in the last layout
+        self._sprites = _Sprites()
+        self._inside = {}                        # (legend, axes box) -> the legend lies over its axes
         self._shown = {}
         self._png = None
         self._quiet = False
@@ -314,7 +372,11 @@ class Dashboard:
         return out
 
     def _over_axes(self, legend, ax):
-        return legend.get_window_extent(self.fig.canvas.get_renderer()).overlaps(ax.bbox)
+        """Whether a legend lies over its axes (asked once per legend: 'best' places cost ms)."""
+        key = (id(legend), tuple(ax.bbox.bounds))
+        if key not in self._inside:
+            self._inside[key] = legend.get_window_extent(self.fig.canvas.get_renderer()).overlaps(ax.bbox)
+        return self._inside[key]
 
     def _layout_key(self):
         """What the background shows: when it changes, the whole figure is drawn again."""
@@ -347,7 +409,11 @@ class Dashboard:
         """Draw the changing artists over the background; the moving arm last, over a kept copy."""
         moving = set(self.motion.artists()) if self.motion is not None else set()
         for artist in self._animated():      # each belongs to an axes (see _animated)
-            if artist.get_visible() and artist not in moving:
+            if not artist.get_visible() or artist in moving:
+                continue
+            if isinstance(artist, (Text, Legend)) and artist.axes.name == "rectilinear":
+                self._sprites.draw(artist, self.fig.canvas)
+            else:
                 artist.axes.draw_artist(artist)
         if moving:
             self._frame_background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
@@ -481,7 +547,7 @@ class Dashboard:
         canvas.footer_visible = False
         canvas.toolbar_visible = False
         canvas.resizable = False
-        canvas.mpl_connect("draw_event", self._on_draw)
+        self._draw_cid = canvas.mpl_connect("draw_event", self._on_draw)
         return canvas
 
     # ------------------------------------------------------------ display
