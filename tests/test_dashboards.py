@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import ctlib
-from ctlib.course import dashboards, figures
+from ctlib.course import canvas, dashboards, figures
 
 
 def test_dashboard_calls_update_once_and_catches_errors():
@@ -96,9 +96,10 @@ def _ramp_dashboard():
 def agg_picture(dash):
     """The figure as matplotlib's Agg draws it whole, nothing animated (not the dashboard's path)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    canvas = dash.fig.canvas
-    canvas.mpl_disconnect(dash._draw_cid)
-    animated = [a for a in dash._animated() + (dash.motion.artists() if dash.motion else []) if a.get_animated()]
+    live = dash.live
+    canvas = live.canvas
+    canvas.mpl_disconnect(live.draw_cid)
+    animated = [a for a in live._animated() + (dash.motion.artists() if dash.motion else []) if a.get_animated()]
     for a in animated:
         a.set_animated(False)
     engine = dash.fig.get_layout_engine()
@@ -110,7 +111,7 @@ def agg_picture(dash):
         dash.fig.set_layout_engine(engine)
         for a in animated:
             a.set_animated(True)
-        dash._draw_cid = canvas.mpl_connect("draw_event", dash._on_draw)
+        live.draw_cid = canvas.mpl_connect("draw_event", live._on_draw)
 
 
 def assert_same_picture(shown, drawn, spared=40):
@@ -139,8 +140,8 @@ def test_live_redraw_blits_what_a_full_drawing_would_show():
     assert axes[0].get_title() == "k = 1.3" and dash.history[-1] == {"k": 1.3}
     blitted = np.asarray(dash.fig.canvas.buffer_rgba()).copy()
     assert_same_picture(blitted, agg_picture(dash))
-    dash._background = None                      # force a full drawing of the same state
-    dash._draw_live()
+    dash.live.invalidate()                       # force a full drawing of the same state
+    dash.live.draw()
     assert np.array_equal(blitted, np.asarray(dash.fig.canvas.buffer_rgba()))
     full = dash.full_draws
     dash.controls["k"].value = 5.0               # the data leave the axes: they rescale
@@ -213,7 +214,7 @@ def test_png_bytes_is_the_image():
     rng = np.random.default_rng(1)
     img = rng.integers(0, 256, size=(37, 53, 4), dtype=np.uint8)
     img[5:20] = 0                                   # a diff frame is mostly zero
-    assert np.array_equal(np.asarray(Image.open(io.BytesIO(dashboards.png_bytes(img)))), img)
+    assert np.array_equal(np.asarray(Image.open(io.BytesIO(canvas.png_bytes(img)))), img)
 
 
 @pytest.mark.parametrize("now, old, want", [
@@ -225,12 +226,12 @@ def test_png_bytes_is_the_image():
     ((1.0, 0.0), (1.2, 0.0), (1.2, 0.0)),            # an inverted axis stays inverted
 ])
 def test_sticky_limits(now, old, want):
-    assert np.allclose(dashboards._sticky(now, old), want)
+    assert np.allclose(canvas.sticky(now, old), want)
 
 
 def test_sticky_limits_on_a_log_axis():
-    assert np.allclose(dashboards._sticky((1e-3, 1.0), (1e-4, 10.0), log=True), (1e-4, 10.0))
-    assert np.allclose(dashboards._sticky((1e-3, 100.0), (1e-4, 10.0), log=True), (1e-4, 10 ** 3))
+    assert np.allclose(canvas.sticky((1e-3, 1.0), (1e-4, 10.0), log=True), (1e-4, 10.0))
+    assert np.allclose(canvas.sticky((1e-3, 100.0), (1e-4, 10.0), log=True), (1e-4, 10 ** 3))
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
@@ -247,7 +248,7 @@ def test_a_legend_outside_its_axes_is_background_and_one_inside_is_redrawn():
 
     dash = dashboards.Dashboard(update, fig, k=(1.0, 0.1, 2.0, 0.1))
     dash.widget()
-    drawn = dash._animated()
+    drawn = dash.live._animated()
     assert axes[0].get_legend() not in drawn and axes[1].get_legend() in drawn
     dash.controls["k"].value = 0.9
     assert dash.blits == 1
@@ -268,7 +269,7 @@ def test_new_limits_keep_the_layout_unless_tick_labels_need_room():
 
     dash = dashboards.Dashboard(update, fig, k=(1.0, 0.1, 10000.0, 0.1))
     dash.widget()
-    dash.sticky_limits = False                   # every new k changes the limits
+    dash.live.sticky_limits = False              # every new k changes the limits
     position = axes[0].get_position().bounds
     dash.controls["k"].value = 0.9               # tick labels "0.0" .. "0.8": as wide as before
     assert dash.full_reason.endswith("(layout kept)") and axes[0].get_position().bounds == position
@@ -277,7 +278,7 @@ def test_new_limits_keep_the_layout_unless_tick_labels_need_room():
     assert axes[0].get_position().bounds != position
     renderer = fig.canvas.get_renderer()
     label = axes[0].yaxis.label.get_window_extent(renderer)
-    ticks = [tl.get_window_extent(renderer) for tl in dashboards.shown_tick_labels(axes[0].yaxis)]
+    ticks = [tl.get_window_extent(renderer) for tl in canvas.shown_tick_labels(axes[0].yaxis)]
     assert len(ticks) >= 3
     assert label.x0 >= 0 and all(label.x1 <= tick.x0 for tick in ticks)   # no overlap, inside the figure
 
@@ -309,5 +310,5 @@ def test_a_changed_text_is_drawn_again_not_taken_from_its_sprite():
         dash.controls["k"].value = k
     axes[0].get_legend().get_texts()[0].set_text("a longer ramp")    # a change update() did not make
     axes[0].get_legend().get_texts()[0].set_color("tab:red")
-    dash._changed()
+    dash.refresh()
     assert_same_picture(np.asarray(dash.fig.canvas.buffer_rgba()).copy(), agg_picture(dash))

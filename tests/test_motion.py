@@ -121,7 +121,7 @@ def test_the_static_picture_carries_a_strip_of_the_arm():
     from PIL import Image
     dash, view, play = _playing_dashboard()
     dash.widget()
-    figure = Image.open(io.BytesIO(dash._buffer_png()))
+    figure = Image.open(io.BytesIO(dash.live.png()))
     still = Image.open(io.BytesIO(dash._static_png()))
     assert still.size[0] == figure.size[0] and still.size[1] > figure.size[1] * 1.2
     strip = play.strip(n=4)

@@ -1,0 +1,425 @@
+# ctlib/course/canvas.py - a matplotlib figure on a live canvas, redrawn as little as possible
+"""Live figures for the dashboards: ipympl canvases that redraw only what changed.
+
+* :class:`LiveFigure` keeps a figure's background and, after an update, draws only the
+  artists that change over it (blitting); a slider's step then costs a few ms.
+* Limits stick while the data fit them (:func:`sticky`), so small steps need no full drawing.
+* Texts and legends are drawn once and blended from kept sprites while they stay the same.
+* Frames are PNG-encoded by :func:`png_bytes`, faster than matplotlib's own encoder.
+"""
+from __future__ import annotations
+
+import base64
+import struct
+import warnings
+import zlib
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+from matplotlib.legend import Legend
+from matplotlib.text import Text
+
+__all__ = ["LiveFigure", "png_bytes", "sticky", "shown_tick_labels"]
+
+
+def png_bytes(rgba, level=1):
+    """PNG bytes of an RGBA image (an ``(h, w, 4)`` uint8 array), written for speed.
+
+    No row filter and run-length zlib at ``level``: about 9 ms for a 820 x 950 frame that is
+    mostly zero (a blit's diff frame), where PIL's adaptive filters at level 6 take about 40.
+    """
+    rgba = np.ascontiguousarray(rgba, dtype=np.uint8)
+    h, w, _ = rgba.shape
+    rows = np.zeros((h, 1 + 4 * w), np.uint8)          # each row: filter byte 0, then pixels
+    rows[:, 1:] = rgba.reshape(h, 4 * w)
+    packer = zlib.compressobj(level, zlib.DEFLATED, 15, 9, zlib.Z_RLE)
+    data = packer.compress(rows.tobytes()) + packer.flush()
+
+    def chunk(tag, body):
+        return struct.pack(">I", len(body)) + tag + body + struct.pack(">I", zlib.crc32(tag + body))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
+            + chunk(b"IDAT", data) + chunk(b"IEND", b""))
+
+
+def sticky(now, old, log=False, margin=0.2):
+    """The limits to show, given those ``update`` asks for (``now``) and those shown (``old``).
+
+    ``old`` while ``now`` lies inside it and spans at least half of it.  When ``now``
+    passes ``old`` on a side, that side grows to ``margin`` of ``now``'s span beyond the
+    data and the other side stays, if ``now`` still spans half of the result; otherwise
+    (and when ``now`` spans less than half of ``old``) ``now`` is taken, with the margin
+    on the sides where it passes ``old``.  In decades on a log axis.  Non-finite or, on a
+    log axis, non-positive limits are taken as they are.
+    """
+    (a, b), (c, d) = sorted(now), sorted(old)
+    if not all(np.isfinite([a, b, c, d])) or (log and min(a, c) <= 0):
+        return now
+    there, back = (np.log10, lambda x: 10.0 ** x) if log else (float, float)
+    fa, fb, fc, fd = (there(x) for x in (a, b, c, d))
+    span = fb - fa
+    if fc <= fa and fb <= fd and span >= 0.5 * (fd - fc):
+        return old
+    lo, hi = (fa - margin * span if fa < fc else fa), (fb + margin * span if fb > fd else fb)
+    if fa < fc or fb > fd:                      # the data left: grow on that side, keep the other
+        grown = (min(lo, fc), max(hi, fd))
+        if span >= 0.5 * (grown[1] - grown[0]):
+            lo, hi = grown
+    out = (float(back(lo)), float(back(hi)))
+    return out[::-1] if now[0] > now[1] else out
+
+
+class _Sprites:
+    """Texts and legends drawn once and then laid over the canvas while they stay the same.
+
+    Rendering text is most of a blit's cost (a legend of four entries: 5-15 ms on 2 cores),
+    yet titles, legends and labels rarely change from one slider step to the next.  Each is
+    drawn once on a transparent canvas; while its text, colours, font, place and size are
+    unchanged, its pixels are alpha-blended over the frame (about 0.2 ms).  A text or legend
+    that changed is drawn again.  The blend equals Agg's own drawing to within 2 of 255
+    levels (rounding).
+    """
+
+    def __init__(self):
+        self._cache = {}                          # id(artist) -> (key, rows, cols, colour * alpha, 1 - alpha)
+        self._renderer = None
+
+    @staticmethod
+    def _key(artist, box):
+        if isinstance(artist, Legend):
+            what = tuple((t.get_text(), str(t.get_color()), hash(t.get_fontproperties()))
+                         for t in artist.get_texts())
+        else:
+            what = (artist.get_text(), str(artist.get_color()), hash(artist.get_fontproperties()),
+                    artist.get_rotation(), artist.get_alpha(), artist.get_ha(), artist.get_va(),
+                    artist.get_bbox_patch() is not None, artist.get_zorder())
+        return (tuple(np.round(box.bounds, 3)), what)
+
+    def draw(self, artist, canvas):
+        renderer = canvas.get_renderer()
+        box = artist.get_window_extent(renderer)
+        key = self._key(artist, box)
+        hit = self._cache.get(id(artist))
+        if hit is None or hit[0] != key:
+            hit = self._cache[id(artist)] = (key, *self._render(artist, box, renderer))
+        _, rows, cols, paint, keep = hit
+        if paint is None:
+            return
+        dst = np.asarray(canvas.buffer_rgba())[rows, cols, :3]
+        dst[...] = (paint + dst * keep + 0.5).astype(np.uint8)
+
+    def _render(self, artist, box, renderer):
+        w, h = int(renderer.width), int(renderer.height)
+        if self._renderer is None or (self._renderer.width, self._renderer.height) != (w, h):
+            self._renderer = RendererAgg(w, h, renderer.dpi)
+        self._renderer.clear()                    # transparent
+        artist.draw(self._renderer)
+        r0, r1 = max(0, int(h - box.y1) - 3), min(h, int(h - box.y0) + 4)
+        c0, c1 = max(0, int(box.x0) - 3), min(w, int(box.x1) + 4)
+        if r1 <= r0 or c1 <= c0:
+            return slice(0, 0), slice(0, 0), None, None
+        sprite = np.asarray(self._renderer.buffer_rgba())[r0:r1, c0:c1].astype(np.float32)
+        alpha = sprite[..., 3:4] / 255.0
+        return slice(r0, r1), slice(c0, c1), sprite[..., :3] * alpha, 1.0 - alpha
+
+
+def shown_tick_labels(axis):
+    """The major tick labels of a matplotlib axis that lie in its view (and have text)."""
+    lo, hi = sorted(axis.get_view_interval())
+    return [label for loc, label in zip(axis.get_majorticklocs(), axis.get_majorticklabels())
+            if lo <= loc <= hi and label.get_text()]
+
+
+def _legend_texts(ax):
+    legend = ax.get_legend()
+    return None if legend is None else (id(legend), tuple(t.get_text() for t in legend.get_texts()))
+
+
+class LiveFigure:
+    """A figure on an ipympl canvas, redrawn as little as possible.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    moving : callable, optional
+        Returns the artists a frame moves (:meth:`draw_frame`), e.g. an arm and time markers.
+
+    :meth:`draw` after the figure's artists changed: while the axes keep their limits,
+    labels and set of artists, only the changed artists (lines, texts, titles, legends
+    over their axes) are drawn over a kept background and ipympl sends the pixels that
+    changed; otherwise the whole figure is drawn (keeping the layout when only limits
+    changed and the tick labels still fit, else with a new layout).  ``full_draws``,
+    ``blits`` and ``full_reason`` say what happened.
+    """
+
+    #: Keep the axes' limits while the data fit them (see :meth:`_keep_limits`).
+    sticky_limits = True
+    #: Widest live canvas (pixels): JupyterLab's output area beside an open side bar on a
+    #: 1280-pixel screen.  A wider figure is drawn at a lower resolution to fit.
+    max_width_px = 820
+
+    def __init__(self, fig, moving=None):
+        self.fig = fig
+        self.moving = moving or (lambda: [])
+        self.full_draws = self.blits = 0
+        self.full_reason = ""
+        self._background = self._frame_background = self._key = None
+        self._room = None                        # tick labels' room in the last layout
+        self._sprites = _Sprites()
+        self._inside = {}                        # (legend, axes box) -> the legend lies over its axes
+        self._shown = {}
+        self.canvas = self._make_canvas()
+
+    def invalidate(self):
+        """Forget the kept background: the next :meth:`draw` draws the whole figure."""
+        self._background = None
+
+    def _animated(self):
+        """The artists an update changes: data, texts, titles, legends (drawn over the background).
+
+        A legend outside its axes is part of the background (its texts are in the layout
+        key): no line can cross it, and drawing it costs about 6 ms a frame.
+        """
+        out = []
+        for ax in self.fig.axes:
+            out += [*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images, ax.title]
+            legend = ax.get_legend()
+            if legend is not None and self._over_axes(legend, ax):
+                out.append(legend)
+        return out
+
+    def _over_axes(self, legend, ax):
+        """Whether a legend lies over its axes (asked once per legend: 'best' places cost ms)."""
+        key = (id(legend), tuple(ax.bbox.bounds))
+        if key not in self._inside:
+            self._inside[key] = legend.get_window_extent(self.fig.canvas.get_renderer()).overlaps(ax.bbox)
+        return self._inside[key]
+
+    def _layout_key(self):
+        """What the background shows: when it changes, the whole figure is drawn again."""
+        key = [tuple(map(id, self.fig.axes)), tuple(self.fig.get_size_inches()),
+               tuple(t.get_text() for t in self.fig.texts)]
+        for ax in self.fig.axes:
+            key.append((ax.get_visible(), ax.get_position().bounds, ax.get_xlim(), ax.get_ylim(),
+                        ax.get_xscale(), ax.get_yscale(), ax.get_xlabel(), ax.get_ylabel(),
+                        ax.get_title("left"), ax.get_title("right"),
+                        tuple(map(id, ax.lines)), tuple(map(id, ax.collections)),
+                        tuple(map(id, ax.patches)), tuple(map(id, ax.texts)), tuple(map(id, ax.images)),
+                        _legend_texts(ax)))
+        return tuple(key)
+
+    def _difference(self, key):
+        """Why the background is redrawn (for the record): what changed in the layout key."""
+        if self._key is None:
+            return "first drawing"
+        if len(key) != len(self._key) or key[0] != self._key[0]:
+            return "the figure's axes changed"
+        names = ("visible", "position", "x limits", "y limits", "x scale", "y scale", "x label", "y label",
+                 "left title", "right title", "lines", "collections", "patches", "texts", "images", "legend")
+        for k, (a, b) in enumerate(zip(key[3:], self._key[3:])):
+            changed = [n for n, x, y in zip(names, a, b) if x != y]
+            if changed:
+                return f"axes {k + 1}: {', '.join(changed)}"
+        return "figure size or texts"
+
+    def _draw_animated(self):
+        """Draw the changing artists over the background; the moving arm last, over a kept copy."""
+        moving = set(self.moving())
+        for artist in self._animated():      # each belongs to an axes (see _animated)
+            if not artist.get_visible() or artist in moving:
+                continue
+            if isinstance(artist, (Text, Legend)) and artist.axes.name == "rectilinear":
+                self._sprites.draw(artist, self.fig.canvas)
+            else:
+                artist.axes.draw_artist(artist)
+        if moving:
+            self._frame_background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+            self._draw_moving()
+
+    def _draw_moving(self):
+        for artist in self.moving():
+            if artist.get_visible():
+                artist.axes.draw_artist(artist)
+
+    def draw_frame(self):
+        """Redraw only the moving artists (the arm, the time markers) over the figure as last drawn."""
+        if self._frame_background is None or self._layout_key() != self._key:
+            self.draw()
+        else:
+            self.fig.canvas.restore_region(self._frame_background)
+            self._draw_moving()
+            self.fig.canvas.blit(self.fig.bbox)
+
+    _LIMITS = (2, 3)                            # where the x and y limits sit in an axes' key
+
+    def _limits_only(self, key):
+        """True when the layout key differs from the last one only in axes' limits."""
+        if self._key is None or len(key) != len(self._key) or key[:3] != self._key[:3]:
+            return False
+        strip = lambda k: tuple(v for i, v in enumerate(k) if i not in self._LIMITS)
+        return all(strip(a) == strip(b) for a, b in zip(key[3:], self._key[3:]))
+
+    def _tick_room(self):
+        """Per axes, the widest y and tallest x tick label drawn (pixels)."""
+        renderer = self.fig.canvas.get_renderer()
+        return [(max((t.get_window_extent(renderer).width for t in shown_tick_labels(ax.yaxis)), default=0.0),
+                 max((t.get_window_extent(renderer).height for t in shown_tick_labels(ax.xaxis)), default=0.0))
+                for ax in self.fig.axes]
+
+    def _draw_in_layout(self):
+        """Draw the whole figure keeping the last layout; False if new tick labels need more room.
+
+        The layout (constrained) is half the cost of a full drawing.  When only limits
+        changed, the figure is drawn with the axes where they are; if no tick label is
+        now wider (y) or taller (x) than those the layout was made for, that drawing is
+        sent.  Otherwise nothing is sent and the caller draws with a new layout, so labels
+        never overlap.
+        """
+        if self._room is None:
+            return False
+        canvas, engine = self.fig.canvas, self.fig.get_layout_engine()
+        self.fig.set_layout_engine("none")
+        try:
+            FigureCanvasAgg.draw(canvas)        # no frame yet; _on_draw keeps the background
+        finally:
+            self.fig.set_layout_engine(engine)
+        now = self._tick_room()
+        if len(now) != len(self._room) or any(w > w0 + 0.5 or h > h0 + 0.5
+                                               for (w, h), (w0, h0) in zip(now, self._room)):
+            return False
+        canvas._png_is_old = True
+        canvas.manager.refresh_all()            # send the frame drawn
+        self.full_reason += " (layout kept)"
+        return True
+
+    def _on_draw(self, event):
+        """After any full drawing (ours, or one the browser asks for): keep the background."""
+        canvas = self.fig.canvas
+        self._background = canvas.copy_from_bbox(self.fig.bbox)
+        self._shown = {ax: (ax.get_xlim(), ax.get_ylim(), ax.get_xscale(), ax.get_yscale())
+                       for ax in self.fig.axes}
+        self._key = self._layout_key()
+        self._draw_animated()
+
+    def _keep_limits(self):
+        """Axes keep the limits they show while the new data fit them and fill half of them.
+
+        ``update`` may refit its axes at every call; a slider's small step then changes
+        the limits a little, which would cost a full drawing (tens of ms more) and make
+        the axes jitter.  So the shown limits stay while the limits ``update`` asks for
+        lie inside them and span at least half of them.  When the data leave an axis, it
+        grows 20 % beyond them on that side, so that the next small steps fit too.
+        (``sticky_limits = False`` turns all this off.)
+        """
+        for ax, (xlim, ylim, xscale, yscale) in self._shown.items():
+            if ax not in self.fig.axes or (ax.get_xscale(), ax.get_yscale()) != (xscale, yscale):
+                continue
+            for now, old, log, setter in ((ax.get_xlim(), xlim, xscale == "log", ax.set_xlim),
+                                          (ax.get_ylim(), ylim, yscale == "log", ax.set_ylim)):
+                if now != old:
+                    setter(sticky(now, old, log=log))
+
+    def _mark_animated(self):
+        for ax in self.fig.axes:                 # a legend may have moved out of its axes
+            if ax.get_legend() is not None:
+                ax.get_legend().set_animated(False)
+        for artist in self._animated():
+            artist.set_animated(True)
+
+    def draw(self):
+        """After an update: a blit over the kept background, or the whole figure when its layout changed."""
+        self._mark_animated()
+        if self.sticky_limits:
+            self._keep_limits()
+        canvas = self.fig.canvas
+        key = self._layout_key()
+        if self._background is None or key != self._key:
+            self.full_reason = self._difference(key)
+            if not (self._limits_only(key) and self._draw_in_layout()):
+                canvas.draw()                   # background, then _on_draw, then one frame sent
+                self._room = self._tick_room()
+            self.full_draws += 1
+        else:
+            canvas.restore_region(self._background)
+            self._draw_animated()
+            canvas.blit(self.fig.bbox)          # ipympl sends only the pixels that changed
+            self.blits += 1
+
+    def _make_canvas(self):
+        from ipympl.backend_nbagg import FigureManager
+
+        Canvas = _fast_canvas()
+
+        width_in = self.fig.get_figwidth()
+        if width_in * self.fig.dpi > self.max_width_px:      # a canvas does not shrink to fit
+            self.fig.set_dpi(self.max_width_px / width_in)   # the output area as an image does
+        canvas = Canvas(self.fig)
+        with warnings.catch_warnings():   # ipympl 0.9-0.10's toolbar calls traitlets the old way
+            warnings.filterwarnings("ignore", category=DeprecationWarning, module="traitlets")
+            warnings.filterwarnings("ignore", message="Passing unrecognized arguments", category=DeprecationWarning)
+            manager = FigureManager(canvas, 0)
+        manager.resize(*self.fig.bbox.size)     # the page's canvas gets the figure's size
+        canvas.header_visible = False
+        canvas.footer_visible = False
+        canvas.toolbar_visible = False
+        canvas.resizable = False
+        self.draw_cid = canvas.mpl_connect("draw_event", self._on_draw)
+        return canvas
+
+    def first_frame(self):
+        """Draw the figure once without sending a frame, and give the canvas that picture.
+
+        ipympl shows the canvas's ``_data_url`` (a PNG) until the page asks for frames,
+        and an embedded copy (a notebook executed with its widget state saved) keeps
+        it: so the figure is there before the first frame and where no kernel is live.
+        From then on frames are sent as they are drawn and the picture is not kept up.
+        """
+        canvas = self.canvas
+        self._mark_animated()
+        FigureCanvasAgg.draw(canvas)            # the Agg drawing alone (no frame): _on_draw runs
+        self.full_draws += 1
+        self._room = self._tick_room()
+        png = self.png()
+        canvas._data_url = "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+        canvas.syncing_data_url = False
+        return png
+
+    def png(self):
+        """The canvas's pixels as drawn last, as PNG bytes."""
+        return png_bytes(np.asarray(self.fig.canvas.buffer_rgba()))
+
+
+_CANVAS = None
+
+
+def _fast_canvas():
+    """ipympl's canvas widget, sending its frames as :func:`png_bytes` (made once)."""
+    global _CANVAS
+    if _CANVAS is None:
+        from ipympl.backend_nbagg import Canvas
+
+        class FastCanvas(Canvas):
+            """ipympl's ``Canvas`` whose frames are encoded by :func:`png_bytes`.
+
+            The same frame as matplotlib's ``get_diff_image`` (webagg): the whole picture
+            after a full drawing, else only the pixels that changed (zero elsewhere).
+            """
+
+            def get_diff_image(self):
+                if not self._png_is_old:
+                    return None
+                pixels = np.asarray(self.get_renderer().buffer_rgba())
+                now = pixels.view(np.uint32).squeeze(2)
+                if (self._force_full or now.shape != self._last_buff.shape
+                        or (pixels[:, :, 3] != 255).any()):
+                    self.set_image_mode("full")
+                    out = now
+                else:
+                    self.set_image_mode("diff")
+                    out = np.where(now != self._last_buff, now, 0)
+                self._last_buff = now.copy()
+                self._force_full = self._png_is_old = False
+                return png_bytes(out.view(np.uint8).reshape(*out.shape, 4))
+
+        _CANVAS = FastCanvas
+    return _CANVAS
