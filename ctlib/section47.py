@@ -6,8 +6,8 @@ and the orientation error (4.7.19) -- as functions
 ``tau = law(t, q, qd, y_d, yd_d, ydd_d, p)``, and does their analysis in
 view.  This module keeps :func:`run` (one :func:`ctlib.simulate` call plus
 the hand's outputs), start states, the three dashboards (each returns
-``update, fig, controls``; tests/ drive them) and the checks of Problems
-4.7-1 to 4.7-3.  The set-ups are ``ctlib.course.setups.example("4.7")``
+``update, fig, controls, motion``: the arm plays beside its plots; tests/
+drive them) and the checks of Problems 4.7-1 to 4.7-3.  The set-ups are ``ctlib.course.setups.example("4.7")``
 (a1 = a2 = 2 m, so the Example 4.2-1 circle lies inside the workspace) and
 ``example("4.7-3")``.
 """
@@ -23,12 +23,13 @@ from . import cartesian, kinematics, paths
 from .controllers import Controller
 from .course.checks import Checklist, close, not_done, register
 from .course.figures import draw_planar_arm, fit_limits, style
+from .course.motion import ArmView, Motion, TimeMarker
 from .course.setups import circle_421, example, planar_arm, three_link_arm
 from .simulate import simulate
 
 __all__ = ["ARM_LENGTHS", "LENGTHS3", "start_state", "center_configuration", "run", "run_joint",
            "three_link_ik", "orientation_run", "circle_at_distance", "condition_along_path",
-           "COND_CLIP", "cartesian_dashboard", "singularity_dashboard", "orientation_dashboard",
+           "COND_CLIP", "T_FIT", "cartesian_dashboard", "singularity_dashboard", "orientation_dashboard",
            "check_4_7_1", "check_4_7_2", "check_4_7_3"]
 
 #: Link lengths of the section's two-link arm (m): the circle needs a reach of 2.74 m.
@@ -128,8 +129,37 @@ def condition_along_path(path, t, elbow="down"):
 
 
 # --------------------------------------------------------------------------- dashboards
-def _xy_figure(boundary=None):
-    """Hand plane (left) and two time panels (right): returns fig, axes, desired, hand, arm lines."""
+#: The circle dashboard fits its torque axis to t >= T_FIT (s): the spike at the start, which
+#: grows with omega_n^2, would rescale the axis at every move; the text reports it instead.
+T_FIT = 0.2
+
+
+def _legend(ax, loc):
+    """A legend of the axes' visible labelled lines, made again only when that list changed
+    (a new legend costs the dashboard a full drawing)."""
+    handles = [ln for ln in ax.get_lines() if ln.get_visible() and not ln.get_label().startswith("_")]
+    labels = [ln.get_label() for ln in handles]
+    old = ax.get_legend()
+    if old is not None and [t.get_text() for t in old.get_texts()] == labels:
+        return
+    if old is not None:
+        old.remove()
+    if handles:
+        ax.legend(handles=handles, loc=loc, fontsize=8)
+
+
+def _show(view, visible):
+    """Show or hide an arm view (links, trace and desired point)."""
+    for artist in view.artists():
+        artist.set_visible(visible)
+
+
+def _xy_figure(xlim, ylim, boundary=None):
+    """Workspace (left: fixed limits, equal aspect) and two time panels (right, torques below).
+
+    Returns ``fig, axd, desired, taus``: the axes by name (``"xy"``, ``"top"``,
+    ``"bottom"``), the desired path's line and the two torque lines.
+    """
     fig = Figure(figsize=(10, 4.6), layout="constrained")
     axd = fig.subplot_mosaic([["xy", "top"], ["xy", "bottom"]], width_ratios=[1.0, 1.25])
     ax = axd["xy"]
@@ -137,30 +167,26 @@ def _xy_figure(boundary=None):
         w = np.linspace(0, 2 * math.pi, 300)
         ax.plot(boundary * np.cos(w), boundary * np.sin(w), color="0.6", lw=1,
                 label=f"workspace edge r = {boundary:g} m")
-    (hand,) = ax.plot([], [], color="tab:blue", lw=1.6, label="hand")
-    (desired,) = ax.plot([], [], "k--", lw=1, label="desired", zorder=3)
-    arm_line = draw_planar_arm(ax, np.zeros(2), ARM_LENGTHS, color="tab:orange", alpha=0.7,
-                               label="arm at the end")
-    style(ax, legend="lower left")
-    for i in range(2):
-        axd["bottom"].plot([], [], lw=1.2, label=f"$\\tau_{i + 1}$")
+    (desired,) = ax.plot([], [], "k--", lw=1, label="desired circle", zorder=3)
+    ax.set(xlim=xlim, ylim=ylim, aspect="equal")
+    style(ax, "x (m)", "y (m)", legend=None)
+    taus = [axd["bottom"].plot([], [], lw=1.2, label=f"$\\tau_{i + 1}$")[0] for i in range(2)]
     style(axd["bottom"], "time t (s)", "torque (N m)")
     axd["top"].sharex(axd["bottom"])
     axd["top"].set_yscale("log")
-    return fig, axd, desired, hand, arm_line
+    return fig, axd, desired, taus
 
 
-def _draw_run(axd, lines, path, res, tau_cap=None):
-    """Desired path, hand path, final arm and torques of a run of the two-link arm."""
-    desired, hand, arm_line = lines
+def _draw_run(axd, desired, taus, view, path, res, tau_cap=None, fit_from=0.0):
+    """The desired path, the run in ``view`` (the arm, its hand's trace, the desired point) and
+    the torques (clipped at +-``tau_cap``; the axis fitted to t >= ``fit_from``)."""
     pts = path(np.linspace(0, T_CIRCLE, 300))[0]
     desired.set_data(pts[:, 0], pts[:, 1])
-    hand.set_data(res.y[:, 0], res.y[:, 1])
-    draw_planar_arm(axd["xy"], res.q[-1], ARM_LENGTHS, line=arm_line)
+    view.follow(res.t, res.q, desired=res.y_desired[:, :2])
     tau = res.tau if tau_cap is None else np.clip(res.tau, -tau_cap, tau_cap)
-    for i, line in enumerate(axd["bottom"].get_lines()):
+    for i, line in enumerate(taus):
         line.set_data(res.t, tau[:, i])
-    fit_limits(axd["bottom"], res.t, [tau])
+    fit_limits(axd["bottom"], res.t, [tau[res.t >= fit_from]])
 
 
 LAW_CHOICES = {"Cartesian CT (4.7.10)": "ct", "approach 2: IK + joint CT": "joint",
@@ -170,7 +196,7 @@ LAW_CHOICES = {"Cartesian CT (4.7.10)": "ct", "approach 2: IK + joint CT": "join
 
 
 def cartesian_dashboard(laws):
-    """The notebook's laws tracking the circle; returns ``(update, fig, controls)``.
+    """The notebook's laws tracking the circle; returns ``(update, fig, controls, motion)``.
 
     ``laws``: the notebook's functions under ``"ct"`` (4.7.10, p = [kp, kv]),
     ``"joint"`` (joint CT for approach 2), ``"approximate"`` (4.7.11, p = [kp,
@@ -179,35 +205,65 @@ def cartesian_dashboard(laws):
     ``update(law, omega_n, radius, offset, payload)``: kp = omega_n^2,
     kv = 2 omega_n, the circle's radius (m), the hand's start offset below it
     (m) and a payload on m2 (kg) of the plant only.  One period, dt = 5 ms.
+    ``motion`` (for ``Dashboard(..., motion=motion)``) plays the arm; with a
+    payload the same law on the arm without it is overlaid in grey, its error
+    dashed.  The torque axis is fitted to t >= :data:`T_FIT`.
     """
-    fig, axd, *lines = _xy_figure()
-    ax_e = axd["top"]
-    (err_line,) = ax_e.plot([1e-3, 1], [1, 1], lw=1.3)
+    model = example("4.7").arm
+    fig, axd, desired, taus = _xy_figure(xlim=(-0.3, 3.7), ylim=(-1.9, 2.1))
+    ax_xy, ax_e, ax_t = axd["xy"], axd["top"], axd["bottom"]
+    nominal = ArmView(ax_xy, model, color="0.6", label="same law, no payload")
+    arm_view = ArmView(ax_xy, model, color="tab:blue", label="arm")
+    arm_view.target.set_label("desired point at t")
+    (err_line,) = ax_e.plot([1e-3, 1], [1, 1], lw=1.3, color="tab:blue")
+    (err_nominal,) = ax_e.plot([1e-3, 1], [1, 1], lw=1.1, ls="--", color="0.5", label="no payload")
     style(ax_e, None, "|p_d - p| (m)", legend=None)
-    axd["xy"].set(xlim=(-0.2, 3.8), ylim=(-1.2, 2.4))
+    ax_t.set_ylabel(f"torque (N m),\naxis fitted to t ≥ {T_FIT:g} s")
+    early_note = ax_t.text(0.05, 0.95, "", transform=ax_t.transAxes, va="top", fontsize=8,
+                           bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1))
+    motion = Motion([nominal, arm_view], TimeMarker([ax_e, ax_t]))   # the grey arm under the blue
     names = {v: k for k, v in LAW_CHOICES.items()}
-    J_star_inv = np.linalg.inv(example("4.7").arm.jacobian(center_configuration())).ravel()
+    J_star_inv = np.linalg.inv(model.jacobian(center_configuration())).ravel()
 
     def update(law="ct", omega_n=10.0, radius=0.5, offset=0.2, payload=0.0):
         path, x0 = circle_421(radius), start_state(circle_421(radius), offset)
-        plant = example("4.7").arm.with_params(m2=1.0 + payload) if payload else None
         p = [omega_n**2, 2.0 * omega_n, *{"approximate": J_star_inv, "pd_gravity": [1.0],
                                          "pd_identity": [0.0]}.get(law, [])]
-        if law == "joint":
-            res = run_joint(laws["joint"], p, path, x0, plant=plant, label=names[law])
-        else:
-            res = run(laws["pd_gravity" if law == "pd_identity" else law], p, path, x0, plant=plant,
-                      label=names[law])
-        _draw_run(axd, lines, path, res)
+
+        def on(plant):
+            if law == "joint":
+                return run_joint(laws["joint"], p, path, x0, plant=plant, label=names[law])
+            return run(laws["pd_gravity" if law == "pd_identity" else law], p, path, x0, plant=plant,
+                       label=names[law])
+
+        res = on(model.with_params(m2=1.0 + payload) if payload else None)
+        base = on(None) if payload else res            # the same law on the arm without the payload
+        _draw_run(axd, desired, taus, arm_view, path, res, fit_from=T_FIT)
+        nominal.follow(base.t, base.q)
+        _show(nominal, bool(payload))
+        err_nominal.set_visible(bool(payload))
+        arm_view.links.set_label("arm with the payload" if payload else "arm")
+        err_line.set_label("with the payload" if payload else "_error")
         err_line.set_data(res.t, np.maximum(res.position_error(), 1e-12))
-        fit_limits(ax_e, res.t, [err_line.get_ydata()], log=True)
+        err_nominal.set_data(base.t, np.maximum(base.position_error(), 1e-12))
+        fit_limits(ax_e, res.t, [err_line.get_ydata()] + ([err_nominal.get_ydata()] if payload else []),
+                   log=True)
+        _legend(ax_xy, "lower right")
+        _legend(ax_e, "upper right")
         ax_e.set_title(res.label, fontsize=9, color="k")
+        early = np.abs(res.tau[res.t < T_FIT])
+        lo, hi = ax_t.get_ylim()
+        off = early.size and (early.max() > max(abs(lo), abs(hi)))
+        early_note.set_text(f"t < {T_FIT:g} s: |τ| up to {early.max():.3g} N m" if off else "")
         text = (f"{res.label}: max |p_d - p| for t >= 2 s = {res.max_position_error(2.0):.3g} m; "
                 f"peak |tau| = {res.peak_torque():.4g} N m")
+        if payload:
+            text += "; without the payload " + (f"{base.max_position_error(2.0):.3g} m" if base.ok
+                                                else base.status.split(":")[0])
         return text + ("; " + res.message() if res.message() else "")
 
     return update, fig, dict(law=LAW_CHOICES, omega_n=(10.0, 2.0, 40.0, 1.0), radius=(0.5, 0.1, 0.9, 0.05),
-                             offset=(0.2, 0.0, 0.5, 0.05), payload=(0.0, 0.0, 2.0, 0.1))
+                             offset=(0.2, 0.0, 0.5, 0.05), payload=(0.0, 0.0, 2.0, 0.1)), motion
 
 
 #: Condition numbers above this are drawn at this value (out of reach or singular).
@@ -217,7 +273,7 @@ INVERSE_CHOICES = {"exact J^-1": "exact", "damped least squares": "damped",
 
 
 def singularity_dashboard(laws):
-    """The circle moved toward the workspace edge; returns ``(update, fig, controls)``.
+    """The circle moved toward the workspace edge; returns ``(update, fig, controls, motion)``.
 
     ``laws``: the notebook's functions under ``"exact"`` (4.7.10, p = [kp, kv]),
     ``"damped"`` (damped least squares, p = [kp, kv, lambda]) and
@@ -225,24 +281,35 @@ def singularity_dashboard(laws):
     ``update(distance, inverse, damping, omega_n)``: the centre's distance from
     the base (m; 2.24 m is Example 4.2-1, at 3.5 m the circle touches the
     edge r = 4 m), which law, lambda (m) and kp = omega_n^2, kv = 2 omega_n.
+    ``motion`` plays the arm; beside a damped or J^T run the exact law's arm is
+    overlaid in red (a diverged run stops at its last sample).
     """
-    fig, axd, *lines = _xy_figure(boundary=sum(ARM_LENGTHS))
-    ax_c = axd["top"]
-    ax_c.plot([0, 1], [1, 1], lw=1.3, label="cond J(q(t)) in the run")
-    ax_c.plot([0, 1], [1, 1], "k--", lw=1, label="cond J along the circle (IK)")
+    model = example("4.7").arm
+    fig, axd, desired, taus = _xy_figure(xlim=(-0.6, 4.4), ylim=(-2.0, 3.0), boundary=sum(ARM_LENGTHS))
+    ax_xy, ax_c = axd["xy"], axd["top"]
+    exact_view = ArmView(ax_xy, model, color="tab:red", label="exact J^-1, for comparison")
+    arm_view = ArmView(ax_xy, model, color="tab:blue", label="arm")
+    arm_view.target.set_label("desired point at t")
+    (run_line,) = ax_c.plot([0, 1], [1, 1], lw=1.3, label="cond J(q(t)) in the run")
+    (path_line,) = ax_c.plot([0, 1], [1, 1], "k--", lw=1, label="cond J along the circle (IK)")
     style(ax_c, None, f"cond J (1; clipped at {COND_CLIP:.0e})")
-    axd["xy"].set(xlim=(-0.5, 4.5), ylim=(-0.5, 3.0))
+    motion = Motion([exact_view, arm_view], TimeMarker([ax_c, axd["bottom"]]))
     t_full = np.arange(0, T_CIRCLE, 0.005)
     names = {v: k for k, v in INVERSE_CHOICES.items()}
 
     def update(distance=2.24, inverse="exact", damping=0.1, omega_n=10.0):
         path = circle_at_distance(distance)
+        x0 = start_state(path, 0.0)
         p = [omega_n**2, 2.0 * omega_n, *{"exact": [], "damped": [damping], "transpose": [1.0]}[inverse]]
         label = names[inverse] + (f" (lambda = {damping:g} m)" if inverse == "damped" else "")
-        res = run(laws[inverse], p, path, start_state(path, 0.0), label=label)
-        _draw_run(axd, lines, path, res, tau_cap=1e4)
+        res = run(laws[inverse], p, path, x0, label=label)
+        exact = res if inverse == "exact" else run(laws["exact"], p[:2], path, x0, label=names["exact"])
+        _draw_run(axd, desired, taus, arm_view, path, res, tau_cap=1e4)
+        exact_view.follow(exact.t, exact.q)
+        _show(exact_view, inverse != "exact")
+        arm_view.links.set_label(names[inverse])
+        _legend(ax_xy, "lower right")
         axd["bottom"].set_xlim(0, T_CIRCLE)
-        run_line, path_line = ax_c.get_lines()
         run_line.set_data(res.t, np.minimum(res.cond, COND_CLIP))
         path_line.set_data(t_full, np.minimum(condition_along_path(path, t_full), COND_CLIP))
         fit_limits(ax_c, t_full, [run_line.get_ydata(), path_line.get_ydata()], log=True)
@@ -251,33 +318,44 @@ def singularity_dashboard(laws):
         reach = cartesian.reach_message(path, *ARM_LENGTHS, t_full)
         lines_ = [f"{res.label}: max |p_d - p| (t >= 1 s) = {res.max_position_error(1.0):.3g} m, "
                   f"peak |tau| = {res.peak_torque():.4g} N m, max cond J = {np.nanmax(res.cond):.3g}"]
+        if inverse != "exact":
+            lines_.append("exact J^-1 (the red arm): " + ("tracks too" if exact.ok else
+                                                          f"stops at t = {exact.t[-1]:.3g} s"))
         lines_ += [f"⚠ {m}" for m in ([reach] if reach else []) + ([] if res.ok else [res.status])
                    + res.warnings]
         return "\n".join(lines_)
 
     return update, fig, dict(distance=(2.24, 2.24, 3.8, 0.02), inverse=INVERSE_CHOICES,
-                             damping=(0.1, 0.01, 0.5, 0.01), omega_n=(10.0, 2.0, 30.0, 1.0))
+                             damping=(0.1, 0.01, 0.5, 0.01), omega_n=(10.0, 2.0, 30.0, 1.0)), motion
 
 
 ORIENTATION_CHOICES = {"e_o = sin(phi_d - phi), (4.7.19)": "sin", "e_o = phi_d - phi (angle)": "angle"}
 
 
 def orientation_dashboard(law):
-    """Orientation error (4.7.19) in closed loop (see :func:`orientation_run`); ``(update, fig, controls)``.
+    """Orientation error (4.7.19) in closed loop (see :func:`orientation_run`);
+    returns ``(update, fig, controls, motion)``.
 
     ``update(phi0_deg, error, omega_n)``: the initial orientation error (deg),
-    which error the law uses and kp = omega_n^2, kv = 2 omega_n.
+    which error the law uses and kp = omega_n^2, kv = 2 omega_n.  ``motion``
+    plays the three-link arm turning its last link toward the dotted one (phi_d).
     """
     fig = Figure(figsize=(10, 3.6), layout="constrained")
     ax_arm, ax_phi = fig.subplots(1, 2, width_ratios=[1.0, 1.6])
-    ax_arm.set(xlim=(-0.4, 2.0), ylim=(-0.4, 1.9))
-    start = draw_planar_arm(ax_arm, np.zeros(3), LENGTHS3, color="0.6", label="start")
-    end = draw_planar_arm(ax_arm, np.zeros(3), LENGTHS3, color="tab:orange", label="end of the run")
-    style(ax_arm, legend="upper left")
+    x, y, phi_d = ORIENTATION_SET_POINT
+    a3 = LENGTHS3[2]
+    ax_arm.plot([x - a3 * math.cos(phi_d), x], [y - a3 * math.sin(phi_d), y], ":", color="k", lw=2,
+                label="desired last link ($\\phi_d$)")
+    start = draw_planar_arm(ax_arm, np.zeros(3), LENGTHS3, color="0.75", label="start")
+    view = ArmView(ax_arm, three_link_arm(), color="tab:orange", label="arm at t")
+    view.target.set_label("desired hand point")
+    ax_arm.set(xlim=(-0.4, 2.0), ylim=(-0.4, 1.4))
+    style(ax_arm, legend="lower right")
     ax_phi.plot([], [], lw=1.4, label="$\\phi_d - \\phi$ (deg)")
     ax_phi.plot([], [], lw=1.2, ls="--", label="$e_o$ the law sees (x 57.3, deg)")
     ax_phi.axhline(0, color="0.5", lw=0.8)
     style(ax_phi, "time t (s)", "orientation error (deg)")
+    motion = Motion([view], TimeMarker([ax_phi]))
 
     def update(phi0_deg=150.0, error="sin", omega_n=5.0):
         res = orientation_run(law, phi0_deg, error, omega_n)
@@ -289,7 +367,7 @@ def orientation_dashboard(law):
             line.set_data(res.t, data)
         fit_limits(ax_phi, res.t, [dphi, e_o])
         draw_planar_arm(ax_arm, res.q[0], LENGTHS3, line=start)
-        draw_planar_arm(ax_arm, res.q[-1], LENGTHS3, line=end)
+        view.follow(res.t, res.q, desired=res.y_desired[:, :2])
         off = np.flatnonzero(np.abs(dphi) > 5.0)
         if not off.size:
             when = "already within 5 deg"
@@ -301,8 +379,7 @@ def orientation_dashboard(law):
                 f"peak |tau| = {res.peak_torque():.3g} N m" + ("; " + res.message() if res.message() else ""))
 
     return update, fig, dict(phi0_deg=(150.0, 0.0, 180.0, 5.0), error=ORIENTATION_CHOICES,
-                             omega_n=(5.0, 1.0, 20.0, 1.0))
-
+                             omega_n=(5.0, 1.0, 20.0, 1.0)), motion
 
 # --------------------------------------------------------------------------- exercises
 def _states(n_samples, seed):

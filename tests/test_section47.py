@@ -179,9 +179,10 @@ def line(ax, label):
 
 
 def test_cartesian_dashboard():
-    update, fig, controls = s47.cartesian_dashboard(LAWS)
+    update, fig, controls, play = s47.cartesian_dashboard(LAWS)
     assert set(controls) == {"law", "omega_n", "radius", "offset", "payload"}
     ax_xy, ax_e, ax_t = fig.axes[0], fig.axes[1], fig.axes[2]
+    hand = play.views[-1]                                 # the arm with the payload (if any)
     cases = [({}, cartesian_ct, [100.0, 20.0], 0.5, 0.2, 0.0),
              ({"law": "joint"}, joint_ct, [100.0, 20.0], 0.5, 0.2, 0.0),
              ({"law": "approximate", "payload": 1.0}, approximate_cartesian_ct, P_APPROX, 0.5, 0.2, 1.0),
@@ -201,8 +202,9 @@ def test_cartesian_dashboard():
             sim = ctlib.simulate(plant, ctlib.controllers.Controller(law, p, task_space=True, model=ARM),
                                  path, 2 * math.pi, dt=0.005, x0=x0)
         y = ARM.fk(sim.q)
-        np.testing.assert_allclose(line(ax_xy, "hand").get_xydata(), y, atol=1e-9)
-        x, yy = line(ax_xy, "desired").get_data()
+        play.show()                                       # the end of the run: the whole trace
+        np.testing.assert_allclose(hand.trace.get_xydata(), y, atol=1e-9)
+        x, yy = line(ax_xy, "desired circle").get_data()
         np.testing.assert_allclose(np.hypot(x - 2.0, yy - 1.0), radius, atol=1e-12)
         y_d = path(sim.t)[0]
         np.testing.assert_allclose(ax_e.get_lines()[0].get_ydata(),
@@ -215,7 +217,7 @@ def test_cartesian_dashboard():
 
 
 def test_singularity_dashboard():
-    update, fig, controls = s47.singularity_dashboard(
+    update, fig, controls, play = s47.singularity_dashboard(
         {"exact": cartesian_ct, "damped": damped_cartesian_ct, "transpose": cartesian_pd_gravity})
     assert set(controls) == {"distance", "inverse", "damping", "omega_n"}
     ax_xy, ax_c, ax_t = fig.axes[0], fig.axes[1], fig.axes[2]
@@ -232,7 +234,8 @@ def test_singularity_dashboard():
         path = s47.circle_at_distance(d)
         sim = ctlib.simulate(ARM, ctlib.controllers.Controller(law, p, task_space=True, model=ARM), path,
                              2 * math.pi, dt=0.005, x0=s47.start_state(path, 0.0))
-        np.testing.assert_allclose(line(ax_xy, "hand").get_xydata(), ARM.fk(sim.q), atol=1e-9)
+        play.show()
+        np.testing.assert_allclose(play.views[-1].trace.get_xydata(), ARM.fk(sim.q), atol=1e-9)
         np.testing.assert_allclose(ax_c.get_lines()[0].get_ydata(),
                                    np.minimum(cartesian.condition_numbers(ARM, sim.q), s47.COND_CLIP))
         np.testing.assert_allclose(ax_t.get_lines()[1].get_ydata(), np.clip(sim.tau[:, 1], -1e4, 1e4))
@@ -246,10 +249,10 @@ def test_singularity_dashboard():
 
 
 def test_orientation_dashboard():
-    update, fig, controls = s47.orientation_dashboard(cartesian_ct_xyphi)
+    update, fig, controls, play = s47.orientation_dashboard(cartesian_ct_xyphi)
     assert set(controls) == {"phi0_deg", "error", "omega_n"}
     ax_arm, ax_phi = fig.axes
-    assert {"start", "end of the run"} <= {l.get_label() for l in ax_arm.get_lines()}
+    assert {"start", "arm at t", "desired hand point"} <= {l.get_label() for l in ax_arm.get_lines()}
     for params in ({}, {"phi0_deg": 90.0}, {"phi0_deg": 120.0, "error": "angle"},
                    {"omega_n": 12.0, "phi0_deg": 60.0}):
         text, ms = timed(update, **params)
