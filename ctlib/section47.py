@@ -251,10 +251,10 @@ def cartesian_dashboard(laws):
         _legend(ax_xy, "lower right")
         _legend(ax_e, "upper right")
         ax_e.set_title(res.label, fontsize=9, color="k")
-        early = np.abs(res.tau[res.t < T_FIT])
+        early = res.tau[res.t < T_FIT]
         lo, hi = ax_t.get_ylim()
-        off = early.size and (early.max() > max(abs(lo), abs(hi)))
-        early_note.set_text(f"t < {T_FIT:g} s: |τ| up to {early.max():.3g} N m" if off else "")
+        off = early.size and (early.min() < lo or early.max() > hi)
+        early_note.set_text(f"t < {T_FIT:g} s: |τ| up to {np.abs(early).max():.3g} N m" if off else "")
         text = (f"{res.label}: max |p_d - p| for t >= 2 s = {res.max_position_error(2.0):.3g} m; "
                 f"peak |tau| = {res.peak_torque():.4g} N m")
         if payload:

@@ -11,7 +11,7 @@ import pytest
 import ctlib
 from ctlib import cartesian, kinematics
 from ctlib import section47 as s47
-from ctlib.course import setups
+from ctlib.course import dashboards, motion, setups
 
 ARM = setups.example("4.7").arm
 fk, Jac, Jdot_qd, G = ARM.jit.fk, ARM.jit.J, ARM.jit.Jdot_qd, ARM.jit.G
@@ -265,6 +265,147 @@ def test_orientation_dashboard():
     assert "still 180 deg off" in update(phi0_deg=180.0, error="sin")
     assert "from t = " in update(phi0_deg=180.0, error="angle")
     assert "already within 5 deg" in update(phi0_deg=0.0)
+
+
+# --- the arm in motion ---------------------------------------------------------------------
+live = pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+SING_LAWS = {"exact": cartesian_ct, "damped": damped_cartesian_ct, "transpose": cartesian_pd_gravity}
+
+
+def direct_run(law, p, path, x0, plant=ARM, model=ARM, t_final=2 * math.pi):
+    return ctlib.simulate(plant, ctlib.controllers.Controller(law, p, task_space=True, model=model), path,
+                          t_final, dt=0.005, x0=x0)
+
+
+def joints(view):
+    """The arm's joints as drawn (base first)."""
+    return np.c_[view.links.get_data()]
+
+
+def at(sim, time):
+    return int(np.searchsorted(sim.t, time, side="right") - 1)
+
+
+def playing(make, *args):
+    update, fig, controls, play = make(*args)
+    dash = dashboards.Dashboard(update, fig, motion=play, **controls)
+    dash.widget()
+    return dash, play
+
+
+def legend_of(ax):
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+@live
+def test_the_circle_dashboard_plays_the_arm_and_overlays_the_arm_without_the_payload():
+    dash, play = playing(s47.cartesian_dashboard, LAWS)
+    ax_xy, ax_e, ax_t = dash.fig.axes[:3]
+    nominal, arm_view = play.views
+    assert dash.motion is play and dash.clock.max == round(1e3 * 2 * math.pi, -1) + 5      # 6285 ms
+    assert ax_xy.get_aspect() == 1.0 and (ax_xy.get_xlabel(), ax_xy.get_ylabel()) == ("x (m)", "y (m)")
+    limits = ax_xy.get_xlim(), ax_xy.get_ylim()
+    full, blits = dash.full_draws, dash.blits
+    dash.clock.value = 1000                                           # a frame, nothing else drawn
+    assert dash.frames == 1 and (dash.full_draws, dash.blits) == (full, blits)
+    path = setups.circle_421()
+    x0 = s47.start_state(path, 0.2)
+    sim = direct_run(cartesian_ct, [100.0, 20.0], path, x0)
+    k = at(sim, 1.0)
+    np.testing.assert_allclose(joints(arm_view), motion.joint_points(ARM, sim.q[k])[:, :2], atol=1e-9)
+    np.testing.assert_allclose(np.c_[arm_view.target.get_data()].ravel(), path(sim.t[k])[0], atol=1e-12)
+    assert len(arm_view.trace.get_xdata()) == k + 1
+    assert [m.get_xdata()[0] for m in play.marker.lines] == [pytest.approx(1.0)] * 2
+    assert {m.axes for m in play.marker.lines} == {ax_e, ax_t}
+    assert not any(a.get_visible() for a in nominal.artists())        # no payload: one arm
+    assert "same law, no payload" not in legend_of(ax_xy)
+
+    dash.controls["payload"].value = 1.0                              # the same instant, two arms
+    assert play.time == pytest.approx(1.0) and dash.clock.value == 1000
+    heavy = direct_run(cartesian_ct, [100.0, 20.0], path, x0, plant=ARM.with_params(m2=2.0))
+    np.testing.assert_allclose(joints(arm_view), motion.joint_points(ARM, heavy.q[k])[:, :2], atol=1e-9)
+    np.testing.assert_allclose(joints(nominal), motion.joint_points(ARM, sim.q[k])[:, :2], atol=1e-9)
+    assert all(a.get_visible() for a in nominal.artists())
+    assert {"same law, no payload", "arm with the payload"} <= set(legend_of(ax_xy))
+    np.testing.assert_allclose(ax_e.get_lines()[1].get_ydata(),
+                               np.maximum(np.hypot(*(sim.y_desired - ARM.fk(sim.q)).T), 1e-12), rtol=1e-7)
+
+    dash.controls["omega_n"].value = 15.0                             # a new gain: the same time
+    assert play.time == pytest.approx(1.0) and dash.clock.value == 1000
+    stiff = direct_run(cartesian_ct, [225.0, 30.0], path, x0, plant=ARM.with_params(m2=2.0))
+    np.testing.assert_allclose(joints(arm_view), motion.joint_points(ARM, stiff.q[k])[:, :2], atol=1e-9)
+    assert (ax_xy.get_xlim(), ax_xy.get_ylim()) == limits             # the arm's axes stay put
+
+
+def test_the_circle_torque_axis_is_fitted_after_the_start():
+    update, fig, controls, play = s47.cartesian_dashboard(LAWS)
+    ax_t = fig.axes[2]
+    for omega_n, spike_shown in ((10.0, True), (30.0, True), (2.0, False)):
+        update(omega_n=omega_n, offset=0.2)
+        t = ax_t.get_lines()[0].get_xdata()
+        tau = np.c_[ax_t.get_lines()[0].get_ydata(), ax_t.get_lines()[1].get_ydata()]
+        lo, hi = ax_t.get_ylim()
+        late, early = tau[t >= s47.T_FIT], tau[t < s47.T_FIT]
+        assert lo <= late.min() and late.max() <= hi                  # the axis shows t >= T_FIT whole
+        off = early.min() < lo or early.max() > hi
+        note = ax_t.texts[0].get_text()
+        assert off >= spike_shown and (note != "") == off             # the note says what the axis cuts
+        if off:
+            assert f"|τ| up to {np.abs(early).max():.3g} N m" in note
+    assert "t ≥ 0.2 s" in ax_t.get_ylabel() and "N m" in ax_t.get_ylabel()
+
+
+@live
+def test_the_singularity_dashboard_plays_a_run_that_stopped_beside_one_that_did_not():
+    dash, play = playing(s47.singularity_dashboard, SING_LAWS)
+    exact_view, arm_view = play.views
+    assert not any(a.get_visible() for a in exact_view.artists())    # the exact law alone: one arm
+    dash.refresh(distance=3.7, inverse="damped")
+    path = s47.circle_at_distance(3.7)
+    x0 = s47.start_state(path, 0.0)
+    exact = direct_run(cartesian_ct, [100.0, 20.0], path, x0)
+    damped = direct_run(damped_cartesian_ct, [100.0, 20.0, 0.1], path, x0)
+    assert not exact.ok and exact.t[-1] < 0.1 and damped.ok
+    assert play.duration == pytest.approx(damped.t[-1]) and dash.clock.max == round(1e3 * damped.t[-1])
+    frames = dash.frames
+    dash.clock.value = 3000
+    assert dash.frames == frames + 1
+    np.testing.assert_allclose(joints(arm_view), motion.joint_points(ARM, damped.q[at(damped, 3.0)])[:, :2],
+                               atol=1e-9)
+    np.testing.assert_allclose(joints(exact_view), motion.joint_points(ARM, exact.q[-1])[:, :2], atol=1e-9)
+    assert all(a.get_visible() for a in exact_view.artists())
+    assert "exact J^-1, for comparison" in legend_of(dash.fig.axes[0])
+    assert f"stops at t = {exact.t[-1]:.3g} s" in dash.text
+    dash.controls["omega_n"].value = 12.0                             # a new gain: the same time
+    assert play.time == pytest.approx(3.0)
+    damped12 = direct_run(damped_cartesian_ct, [144.0, 24.0, 0.1], path, x0)
+    np.testing.assert_allclose(joints(arm_view),
+                               motion.joint_points(ARM, damped12.q[at(damped12, 3.0)])[:, :2], atol=1e-9)
+
+
+@live
+def test_the_orientation_dashboard_plays_the_three_link_arm():
+    dash, play = playing(s47.orientation_dashboard, cartesian_ct_xyphi)
+    (view,) = play.views
+    assert dash.clock.max == 4000
+    full, blits = dash.full_draws, dash.blits
+    dash.clock.value = 500
+    assert dash.frames == 1 and (dash.full_draws, dash.blits) == (full, blits)
+    x, y, phi = s47.ORIENTATION_SET_POINT
+    path = cartesian.stack_paths(ctlib.paths.constant([x, y]), ctlib.paths.constant(phi))
+
+    def sim(phi0_deg, omega_n):
+        x0 = np.r_[s47.three_link_ik(x, y, phi - math.radians(phi0_deg), elbow="up"), 0.0, 0.0, 0.0]
+        return direct_run(cartesian_ct_xyphi, [omega_n**2, 2 * omega_n, 1.0], path, x0, plant=ARM3,
+                          model=ARM3, t_final=4.0)
+
+    res = sim(150.0, 5.0)
+    np.testing.assert_allclose(joints(view), motion.joint_points(ARM3, res.q[at(res, 0.5)])[:, :2], atol=1e-9)
+    np.testing.assert_allclose(np.c_[view.target.get_data()].ravel(), [x, y], atol=1e-12)
+    dash.controls["omega_n"].value = 8.0
+    assert play.time == pytest.approx(0.5) and dash.clock.value == 500
+    res = sim(150.0, 8.0)
+    np.testing.assert_allclose(joints(view), motion.joint_points(ARM3, res.q[at(res, 0.5)])[:, :2], atol=1e-9)
 
 
 # --- exercise checks -----------------------------------------------------------------------
