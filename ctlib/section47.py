@@ -134,9 +134,10 @@ def condition_along_path(path, t, elbow="down"):
 T_FIT = 0.2
 
 
-def _legend(ax, loc):
-    """A legend of the axes' visible labelled lines, made again only when that list changed
-    (a new legend costs the dashboard a full drawing)."""
+def _legend_above(ax):
+    """A legend of the axes' visible labelled lines, above the axes, made again only when that
+    list changed.  Outside the axes it is part of the dashboard's background: no line
+    crosses it and a redraw does not draw it again (a new legend costs a full drawing)."""
     handles = [ln for ln in ax.get_lines() if ln.get_visible() and not ln.get_label().startswith("_")]
     labels = [ln.get_label() for ln in handles]
     old = ax.get_legend()
@@ -144,8 +145,8 @@ def _legend(ax, loc):
         return
     if old is not None:
         old.remove()
-    if handles:
-        ax.legend(handles=handles, loc=loc, fontsize=8)
+    ax.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.01), borderaxespad=0.0,
+              ncol=2, fontsize=8)
 
 
 def _show(view, visible):
@@ -171,7 +172,7 @@ def _xy_figure(xlim, ylim, boundary=None):
     ax.set(xlim=xlim, ylim=ylim, aspect="equal")
     style(ax, "x (m)", "y (m)", legend=None)
     taus = [axd["bottom"].plot([], [], lw=1.2, label=f"$\\tau_{i + 1}$")[0] for i in range(2)]
-    style(axd["bottom"], "time t (s)", "torque (N m)")
+    style(axd["bottom"], "time t (s)", "torque (N m)", legend="outside")
     axd["top"].sharex(axd["bottom"])
     axd["top"].set_yscale("log")
     return fig, axd, desired, taus
@@ -216,7 +217,7 @@ def cartesian_dashboard(laws):
     arm_view = ArmView(ax_xy, model, color="tab:blue", label="arm")
     arm_view.target.set_label("desired point at t")
     (err_line,) = ax_e.plot([1e-3, 1], [1, 1], lw=1.3, color="tab:blue")
-    (err_nominal,) = ax_e.plot([1e-3, 1], [1, 1], lw=1.1, ls="--", color="0.5", label="no payload")
+    (err_nominal,) = ax_e.plot([1e-3, 1], [1, 1], lw=1.1, ls="--", color="0.5")   # grey: no payload
     style(ax_e, None, "|p_d - p| (m)", legend=None)
     ax_t.set_ylabel(f"torque (N m),\naxis fitted to t ≥ {T_FIT:g} s")
     early_note = ax_t.text(0.05, 0.95, "", transform=ax_t.transAxes, va="top", fontsize=8,
@@ -243,13 +244,11 @@ def cartesian_dashboard(laws):
         _show(nominal, bool(payload))
         err_nominal.set_visible(bool(payload))
         arm_view.links.set_label("arm with the payload" if payload else "arm")
-        err_line.set_label("with the payload" if payload else "_error")
         err_line.set_data(res.t, np.maximum(res.position_error(), 1e-12))
         err_nominal.set_data(base.t, np.maximum(base.position_error(), 1e-12))
         fit_limits(ax_e, res.t, [err_line.get_ydata()] + ([err_nominal.get_ydata()] if payload else []),
                    log=True)
-        _legend(ax_xy, "lower right")
-        _legend(ax_e, "upper right")
+        _legend_above(ax_xy)
         ax_e.set_title(res.label, fontsize=9, color="k")
         early = res.tau[res.t < T_FIT]
         lo, hi = ax_t.get_ylim()
@@ -308,7 +307,7 @@ def singularity_dashboard(laws):
         exact_view.follow(exact.t, exact.q)
         _show(exact_view, inverse != "exact")
         arm_view.links.set_label(names[inverse])
-        _legend(ax_xy, "lower right")
+        _legend_above(ax_xy)
         axd["bottom"].set_xlim(0, T_CIRCLE)
         run_line.set_data(res.t, np.minimum(res.cond, COND_CLIP))
         path_line.set_data(t_full, np.minimum(condition_along_path(path, t_full), COND_CLIP))
@@ -350,7 +349,8 @@ def orientation_dashboard(law):
     view = ArmView(ax_arm, three_link_arm(), color="tab:orange", label="arm at t")
     view.target.set_label("desired hand point")
     ax_arm.set(xlim=(-0.4, 2.0), ylim=(-0.4, 1.4))
-    style(ax_arm, legend="lower right")
+    style(ax_arm, "x (m)", "y (m)", legend=None)
+    _legend_above(ax_arm)
     ax_phi.plot([], [], lw=1.4, label="$\\phi_d - \\phi$ (deg)")
     ax_phi.plot([], [], lw=1.2, ls="--", label="$e_o$ the law sees (x 57.3, deg)")
     ax_phi.axhline(0, color="0.5", lw=0.8)
