@@ -25,10 +25,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from . import controllers, digital
 from .course.checks import Checklist, close, not_done, register, unanswered
 from .course.figures import fit_limits, new_figure, style
+from .course.motion import ArmView, Motion, TimeMarker
 from .course.setups import planar_arm, sinusoid_441
 from .simulate import SimulationResult, simulate
 
@@ -37,7 +39,7 @@ __all__ = [
     "alternation_fraction", "settling_time",
     "EncoderRecord", "encoder_record", "estimate_velocities",
     "OUTER_PID", "pid_frequency_response", "ROBOT_WINDUP",
-    "sampling_dashboard", "SAMPLING_CONTROLS", "encoder_dashboard", "encoder_controls",
+    "continuous_ct", "ARM_VIEW", "sampling_dashboard", "SAMPLING_CONTROLS", "encoder_dashboard", "encoder_controls",
     "position_only_dashboard", "POSITION_ONLY_CONTROLS", "bode_dashboard", "BODE_CONTROLS",
     "pi_antiwindup_dashboard", "PI_CONTROLS", "robot_windup_dashboard", "ROBOT_WINDUP_CONTROLS",
     "PROBLEM_4_5_1", "PROBLEM_4_5_2", "check_4_5_1", "check_4_5_2", "check_4_5_3", "check_4_5_4",
@@ -245,6 +247,33 @@ SAMPLING_CONTROLS = {
 }
 
 
+#: The arm views' limits (m): the whole arm (its reach, 2 m), and a window around the hand's path.
+ARM_VIEW = {"reach": ((-2.2, 2.2), (-2.2, 2.2)), "hand": ((1.65, 2.25), (-0.3, 0.3))}
+
+
+def _arm_axes(ax, limits, title):
+    """An arm view's axes: fixed limits, equal aspect, labelled in metres."""
+    (x0, x1), (y0, y1) = limits
+    ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal")
+    style(ax, "x (m)", "y (m)", legend=None)
+    ax.set_title(title, fontsize=9)
+
+
+def continuous_ct(omega_n=10.0, t_final=10.0, x0=None, dt=0.005):
+    """Continuous PD computed torque (4.4.9) on Example 4.5-1's arm and path: what sampling is compared with.
+
+    The law is evaluated at every Runge-Kutta stage (no hold), gains
+    ``kp = omega_n^2``, ``kv = 2 omega_n``, start ``x0`` (default: at rest at q = 0).
+
+    Returns
+    -------
+    ctlib.SimulationResult
+    """
+    arm = planar_arm()
+    kp, kv = controllers.critical_gains(omega_n)
+    return simulate(arm, controllers.computed_torque(arm, kp, kv), sinusoid_441(), t_final, dt=dt, x0=x0)
+
+
 def sampling_dashboard(run, t_final=10.0):
     """Digital computed torque (4.5.3): sample period, gains, inner-loop rate and the start.
 
@@ -253,14 +282,39 @@ def sampling_dashboard(run, t_final=10.0):
     at rest or (``start_moving``) with the path's velocity.  Lines: errors
     between the samples, dots: at them; below, the torques.  The text gives
     the eigenvalues of the linearised sampled error map and the worst errors.
+    On the right the arm moves (whole, and near the hand), under the digital
+    law and under continuous computed torque (:func:`continuous_ct`) from the
+    same start; the cross is the desired hand position.
+
+    Returns
+    -------
+    update, fig, motion
+        For ``Dashboard(update, fig, motion=motion, **SAMPLING_CONTROLS)``.
     """
-    fig, ax_e, ax_t = _two_rows("tracking error (rad)", "torque (N m)")
+    fig = Figure(figsize=(10.0, 5.6), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.7, 1.0])
+    ax_e = fig.add_subplot(grid[0, 0])                 # the time plots first: fig.axes[:2]
+    ax_t = fig.add_subplot(grid[1, 0], sharex=ax_e)
+    axd = {"reach": fig.add_subplot(grid[0, 1]), "hand": fig.add_subplot(grid[1, 1])}
+    ax_e.set_ylabel("tracking error (rad)")
+    ax_t.set_ylabel("torque (N m)")
+    ax_t.set_xlabel("time t (s)")
     e_lines = [ax_e.plot([], [], lw=1, label=f"$e_{j}(t)$")[0] for j in (1, 2)]
     s_lines = [ax_e.plot([], [], ".", ms=4, color=c, label=f"$e_{j}(kT)$")[0]
                for j, c in ((1, "tab:blue"), (2, "tab:orange"))]
     t_lines = [ax_t.plot([], [], lw=1, label=f"$\\tau_{j}$")[0] for j in (1, 2)]
     for ax in (ax_e, ax_t):
         style(ax, legend="upper right", ncol=2)
+    arm = planar_arm()
+    views = []
+    for key, title in (("reach", "the arm"), ("hand", "near the hand")):
+        ax = axd[key]
+        ghost = ArmView(ax, arm, color="0.7", label="continuous computed torque")
+        ghost.links.set(lw=7, ms=9)                    # wide, under the digital arm: it shows where they part
+        views += [ghost, ArmView(ax, arm, color="tab:red", label="digital, Ts from the slider")]
+        _arm_axes(ax, ARM_VIEW[key], title)
+    axd["reach"].legend(loc="upper left", fontsize=7)
+    motion = Motion(views, TimeMarker([ax_e, ax_t]))
 
     def update(Ts=0.02, omega_n=10.0, inner_every=1, q2_start=0.0, start_moving=False):
         x0 = [0.0, float(q2_start), 0.1 * math.pi if start_moving else 0.0, 0.0]
@@ -272,6 +326,11 @@ def sampling_dashboard(run, t_final=10.0):
             t_lines[j].set_data(res.t, res.tau[:, j])
         fit_limits(ax_e, [0, t_final], [res.e], cap=1.0)
         fit_limits(ax_t, [0, t_final], [res.tau], cap=300.0)
+        smooth = continuous_ct(omega_n, t_final, x0)
+        desired = arm.fk(res.q_desired)
+        for continuous, sampled in (views[0:2], views[2:4]):
+            continuous.follow(smooth.t, smooth.q)
+            sampled.follow(res.t, res.q, desired=desired)
         kp, kv = controllers.critical_gains(omega_n)
         eigs = [complex(z) for z in digital.sampled_pd_modes(kp, kv, Ts).eigenvalues]
         eig = ", ".join(f"{z.real:+.3f}{z.imag:+.3f}j" if abs(z.imag) > 1e-12 else f"{z.real:+.3f}"
@@ -285,14 +344,14 @@ def sampling_dashboard(run, t_final=10.0):
         _title(ax_e, f"Ts = {_ms(Ts)}, ωn = {omega_n:g} rad/s, inner loop every {int(inner_every)} "
                      f"sample(s); {start}")
         if not res.ok:
-            _title(ax_e, f"unstable: {res.status}", ok=False)
+            _title(ax_e, f"unstable: {res.status.split(': ')[0]}", ok=False)    # the text has the rest
             return f"{head}\nunstable: {res.status}"
         at_k, between = sampled_and_intersample_error(res, after=2.0)
         alt = alternation_fraction(res.tau[rows][res.t[rows] >= 2.0, 1])
         return (f"{head}\nmax |e| for t >= 2 s: {at_k:.3g} rad at the samples, {between:.3g} rad "
                 f"between them; tau_2 alternates at {100 * alt:.0f} % of samples")
 
-    return update, fig
+    return update, fig, motion
 
 
 def encoder_controls():

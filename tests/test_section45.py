@@ -22,6 +22,7 @@ import notebook_code
 from ctlib import controllers, digital
 from ctlib import section45 as s45
 from ctlib.course import setups
+from ctlib.course import dashboards
 from ctlib.course.dashboards import Dashboard
 from ctlib.simulate import SimulationResult
 
@@ -440,7 +441,7 @@ def test_saturated_torque_realises_a_feasible_v_at_the_first_sample(arm):
 # Dashboards: call update as a slider would; assert on lines and text
 # ---------------------------------------------------------------------------
 def test_sampling_dashboard():
-    update, fig = s45.sampling_dashboard(s45.run_digital_ct)
+    update, fig, _ = s45.sampling_dashboard(s45.run_digital_ct)
     text = timed(update)
     assert "inside the unit circle" in text and "stable for T < 100 ms" in text
     ax_e, ax_t = fig.axes[:2]
@@ -469,8 +470,57 @@ def test_sampling_dashboard():
     assert dash.error is None and "linearised eigenvalues" in dash.text
 
 
+def hand_of(q, a1=1.0, a2=1.0):
+    """Base, elbow and hand of the two-link arm at q (rows; x, y in m), written out."""
+    q1, q2 = q
+    elbow = np.array([a1 * math.cos(q1), a1 * math.sin(q1)])
+    return np.array([[0.0, 0.0], elbow, elbow + [a2 * math.cos(q1 + q2), a2 * math.sin(q1 + q2)]])
+
+
+def drawn(view):
+    return np.column_stack(view.links.get_data())
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_sampling_dashboard_plays_the_digital_and_the_continuous_arm():
+    update, fig, motion = s45.sampling_dashboard(s45.run_digital_ct, t_final=3.0)
+    dash = Dashboard(update, fig, motion=motion, **s45.SAMPLING_CONTROLS)
+    dash.widget()
+    assert dash.clock.max == 3000                                    # the run's length, in ms
+    ax_e, ax_t, ax_arm, ax_hand = fig.axes
+    for ax in (ax_arm, ax_hand):
+        assert ax.get_aspect() == 1.0 and (ax.get_xlabel(), ax.get_ylabel()) == ("x (m)", "y (m)")
+    assert [t.get_text() for t in ax_arm.get_legend().get_texts()] == [
+        "continuous computed torque", "digital, Ts from the slider"]
+    dash.refresh(Ts=0.1, q2_start=0.05)
+    full, frames = dash.full_draws, dash.frames
+    dash.clock.value = 1230                                          # a frame: the arm at 1.23 s
+    assert dash.frames == frames + 1 and dash.full_draws == full
+    x0 = [0.0, 0.05, 0.0, 0.0]
+    digital_run = s45.run_digital_ct(0.1, t_final=3.0, x0=x0)
+    kp, kv = controllers.critical_gains(10.0)
+    smooth = ctlib.simulate(setups.planar_arm(), controllers.computed_torque(setups.planar_arm(), kp, kv),
+                            setups.sinusoid_441(), 3.0, dt=0.005, x0=x0)
+    ghost, arm_view, ghost_zoom, arm_zoom = motion.views
+    for view, run in ((ghost, smooth), (arm_view, digital_run), (ghost_zoom, smooth), (arm_zoom, digital_run)):
+        k = np.searchsorted(run.t, 1.23, side="right") - 1
+        np.testing.assert_allclose(drawn(view), hand_of(run.q[k]), atol=1e-12)
+        assert len(view.trace.get_xdata()) == k + 1
+    k = np.searchsorted(digital_run.t, 1.23, side="right") - 1
+    np.testing.assert_allclose(np.ravel(arm_view.target.get_data()), hand_of(digital_run.q_desired[k])[-1],
+                               atol=1e-12)
+    assert not np.allclose(drawn(arm_view), drawn(ghost), atol=1e-3)   # at 100 ms the arms part
+    for ax in (ax_e, ax_t):
+        assert ax.get_lines()[-1].get_xdata()[0] == pytest.approx(1.23)   # the time marker
+    dash.refresh(omega_n=12.0)                                       # a new gain: the same instant
+    assert motion.time == pytest.approx(1.23) and dash.clock.value == 1230
+    again = s45.run_digital_ct(0.1, omega_n=12.0, t_final=3.0, x0=x0)
+    k = np.searchsorted(again.t, 1.23, side="right") - 1
+    np.testing.assert_allclose(drawn(arm_view), hand_of(again.q[k]), atol=1e-12)
+
+
 def test_sampling_dashboard_runs_the_notebook_law(nb):
-    update, fig = s45.sampling_dashboard(nb["run_ct"], t_final=2.0)
+    update, fig, _ = s45.sampling_dashboard(nb["run_ct"], t_final=2.0)
     timed(update, Ts=0.04, omega_n=8.0, inner_every=2, q2_start=-0.1)
     direct = s45.run_digital_ct(0.04, omega_n=8.0, inner_every=2, t_final=2.0, x0=[0.0, -0.1, 0.0, 0.0])
     np.testing.assert_allclose(fig.axes[0].get_lines()[1].get_ydata(), direct.e[:, 1], atol=1e-12)
