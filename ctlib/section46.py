@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from . import controllers
 from .course.checks import Checklist, close, not_done, register
 from .course.figures import fit_limits, style
+from .course.motion import ArmView, Motion, TimeMarker
 from .course.setups import example, mismatched_arm, planar_arm, sinusoid_441
 from .simulate import simulate
 
@@ -133,18 +134,34 @@ def robustness_dashboard(laws):
     :func:`gain_vector`, written on the nominal model.
     ``update(law, payload, friction, kp_hand, kv_hand, Qp, Qv)``: the plant's
     payload (kg) and friction, hand-picked gains and LQ weights (R = 1); 4 s.
+    On the right the two runs' arms move overlaid, in the colours of their
+    lines; the cross is the desired hand position.
+
+    Returns
+    -------
+    update, fig, controls, motion
+        For ``Dashboard(update, fig, motion=motion, **controls)``.
     """
     import ipywidgets as w
 
     fig = Figure(figsize=(10, 4.2), layout="constrained")
-    ax_e, ax_t = fig.subplots(2, 1, sharex=True)
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.6, 1.0])
+    ax_e = fig.add_subplot(grid[0, 0])                 # the time plots first: fig.axes[:2]
+    ax_t = fig.add_subplot(grid[1, 0], sharex=ax_e)
+    ax_arm = fig.add_subplot(grid[:, 1])
+    labels = ("hand-picked gains", "LQ gains")
     for ax in (ax_e, ax_t):
-        ax.plot([], [], lw=1.3, label="hand-picked gains")
-        ax.plot([], [], lw=1.3, label="LQ gains")
+        for label in labels:
+            ax.plot([], [], lw=1.3, label=label)
     style(ax_e, None, "|e(t)| (rad)", legend="upper left")        # the runs end high on the right
     style(ax_t, "time t (s)", "|τ(t)| (N m)", legend="upper left")
     setup = example("4.6-2")
     after = setup.extra["after"]
+    views = [ArmView(ax_arm, setup.arm, color=f"C{j}", label=label) for j, label in enumerate(labels)]
+    reach = 1.1 * sum(setup.arm.values[a] for a in ("a1", "a2"))
+    ax_arm.set(xlim=(-reach, reach), ylim=(-reach, reach), aspect="equal")
+    style(ax_arm, "x (m)", "y (m)", title="the arm (the plant)", legend="upper left")
+    motion = Motion(views, TimeMarker([ax_e, ax_t]))
 
     def update(law=next(iter(laws)), payload=1.0, friction=0.1, kp_hand=100.0, kv_hand=6.0,
                Qp=1e4, Qv=0.0):
@@ -155,23 +172,25 @@ def robustness_dashboard(laws):
             res = simulate(plant, laws[law], setup.reference, ROBUST_T, params=gain_vector(kp, kv))
             for ax, data in ((ax_e, res.e), (ax_t, res.tau)):
                 ax.get_lines()[j].set_data(res.t, np.linalg.norm(data, axis=1))
+            views[j].follow(res.t, res.q, desired=setup.arm.fk(res.q_desired) if j == 0 else None)
             lines.append(f"{key}: kp = {kp:.4g}, kv = {kv:.4g} (ζ = {kv / (2 * math.sqrt(kp)):.2f}): "
                          f"max |e| for t >= {after:g} s = {res.max_error(after):.3g} rad, peak |tau| = "
                          f"{res.peak_torque():.3g} N m" + ("" if res.ok else f" -- {res.status}"))
         for ax in (ax_e, ax_t):
-            fit_limits(ax, res.t, [line.get_ydata() for line in ax.get_lines()])
+            fit_limits(ax, res.t, [line.get_ydata() for line in ax.get_lines()[:2]])
         lq = kv_hand**2 >= 2 * kp_hand * (1 - 1e-12)           # inside the LQ family (4.6.15)?
         rel = f"kv^2 = {kv_hand**2:.4g} {'>=' if lq else '<'} 2 kp = {2 * kp_hand:.4g}"
         lines.append(f"hand gains: {rel}, so they are LQ gains for some weights" if lq
                      else f"hand gains are not LQ gains for any weights: {rel}")
         return "\n".join(lines)
 
-    return update, fig, dict(
+    controls = dict(
         law=list(laws), payload=(1.0, 0.0, 3.0, 0.1), friction=(0.1, 0.0, 1.0, 0.05),
         kp_hand=(100.0, 10.0, 2500.0, 10.0), kv_hand=(6.0, 0.5, 100.0, 0.5),
         Qp=_log_slider(1e4, 1, 8, "Qp (LQ)"),
         Qv=w.FloatSlider(value=0.0, min=0.0, max=2000.0, step=10.0, description="Qv (LQ)",
                          style={"description_width": "initial"}, layout=w.Layout(width="420px")))
+    return update, fig, controls, motion
 
 
 # --------------------------------------------------------------------------- exercises

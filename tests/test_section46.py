@@ -10,7 +10,8 @@ from scipy.linalg import solve_continuous_are
 
 import ctlib
 from ctlib import section46 as s46
-from ctlib.course import setups
+from ctlib.course import dashboards, setups
+from ctlib.course.dashboards import Dashboard
 from ctlib.controllers import lq_gains, lq_gains_riccati
 
 WEIGHTS = [(1.0, 0.0, 1.0), (1e4, 200.0, 1.0), (2.0, 3.0, 5.0), (400.0, 10.0, 0.1)]
@@ -167,9 +168,9 @@ def test_tradeoff_dashboard_says_step_too_large():
 
 
 def test_robustness_dashboard_plots_the_runs_of_each_slider_setting():
-    update, fig, controls = s46.robustness_dashboard(LAWS)
+    update, fig, controls, _ = s46.robustness_dashboard(LAWS)
     assert set(controls) == {"law", "payload", "friction", "kp_hand", "kv_hand", "Qp", "Qv"}
-    ax_e, ax_t = fig.axes
+    ax_e, ax_t = fig.axes[:2]
     defaults = dict(law="PD-gravity", payload=1.0, friction=0.1, kp_hand=100.0, kv_hand=6.0,
                     Qp=1e4, Qv=0.0)
     for params in ({}, {"law": "approximate CT"}, {"payload": 0.0}, {"friction": 0.5},
@@ -192,6 +193,49 @@ def test_robustness_dashboard_plots_the_runs_of_each_slider_setting():
     assert "not LQ gains for any weights: kv^2 = 36 < 2 kp = 200" in update()
     assert "LQ gains for some weights" in update(kp_hand=100.0, kv_hand=20.0)
     assert "Qp =" not in update(kp_hand=625.0, kv_hand=50.0)     # no weights handed out (4.6-2a)
+
+
+def links_of(q, a1=1.0, a2=1.0):
+    """Base, elbow and hand of the two-link arm at q (rows; x, y in m), written out."""
+    q1, q2 = q
+    elbow = np.array([a1 * math.cos(q1), a1 * math.sin(q1)])
+    return np.array([[0.0, 0.0], elbow, elbow + [a2 * math.cos(q1 + q2), a2 * math.sin(q1 + q2)]])
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_robustness_dashboard_plays_both_arms_on_the_plant():
+    update, fig, controls, motion = s46.robustness_dashboard(LAWS)
+    dash = Dashboard(update, fig, motion=motion, **controls)
+    dash.widget()
+    ax_e, ax_t, ax_arm = fig.axes
+    assert dash.clock.max == 1000 * s46.ROBUST_T
+    assert ax_arm.get_aspect() == 1.0 and (ax_arm.get_xlabel(), ax_arm.get_ylabel()) == ("x (m)", "y (m)")
+    assert ax_arm.get_xlim() == ax_arm.get_ylim() and ax_arm.get_xlim()[1] >= 2.0    # fixed: the reach
+    assert [t.get_text() for t in ax_arm.get_legend().get_texts()] == ["hand-picked gains", "LQ gains"]
+    dash.refresh(payload=2.0, kp_hand=400.0)
+    full, frames = dash.full_draws, dash.frames
+    dash.clock.value = 2345
+    assert dash.frames == frames + 1 and dash.full_draws == full          # a frame, no full drawing
+    plant = setups.mismatched_arm(2.0, 0.1)
+    kp_lq, kv_lq = lq_gains(1e4, 0.0, 1.0)
+    runs = [ctlib.simulate(plant, ctlib.controllers.pd_gravity(ARM, kp, kv), REF, s46.ROBUST_T)
+            for kp, kv in ((400.0, 6.0), (kp_lq, kv_lq))]
+    for view, run in zip(motion.views, runs):
+        k = np.searchsorted(run.t, 2.345, side="right") - 1
+        np.testing.assert_allclose(np.column_stack(view.links.get_data()), links_of(run.q[k]), atol=1e-9)
+        assert len(view.trace.get_xdata()) == k + 1
+    np.testing.assert_allclose(np.ravel(motion.views[0].target.get_data()), links_of(runs[0].q_desired[k])[-1],
+                               atol=1e-12)
+    hands = [np.column_stack(v.links.get_data())[-1] for v in motion.views]
+    assert np.linalg.norm(hands[0] - hands[1]) > 0.05            # stiffer hand gains: the arms part
+    for ax in (ax_e, ax_t):
+        assert ax.get_lines()[-1].get_xdata()[0] == pytest.approx(2.345)  # the time marker
+    dash.refresh(payload=0.0)                                    # a new plant: the same instant
+    assert motion.time == pytest.approx(2.345) and dash.clock.value == 2345
+    light = ctlib.simulate(setups.mismatched_arm(0.0, 0.1), ctlib.controllers.pd_gravity(ARM, 400.0, 6.0),
+                           REF, s46.ROBUST_T)
+    np.testing.assert_allclose(np.column_stack(motion.views[0].links.get_data()), links_of(light.q[k]),
+                               atol=1e-9)
 
 
 # --- exercise checks -----------------------------------------------------------------------
