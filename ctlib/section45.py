@@ -550,9 +550,20 @@ def robot_windup_dashboard(run, t_final=2.0):
 
     ``run(scheme, ki=..., tau_max=..., t_final=...)`` is the notebook's run of
     its law for "PD only", "none", "conditional", "box + conditional" and
-    "back-calculation".
+    "back-calculation".  On the right the arm moves under "none" and under
+    "conditional" (without and with anti-windup), overlaid in their lines'
+    colours; the cross is the desired hand position.
+
+    Returns
+    -------
+    update, fig, motion
+        For ``Dashboard(update, fig, motion=motion, **ROBOT_WINDUP_CONTROLS)``.
     """
-    fig, axes = new_figure(3, 1, width=9.0, height_per_row=2.3)
+    fig = Figure(figsize=(10.0, 6.9), layout="constrained")
+    grid = fig.add_gridspec(3, 2, width_ratios=[1.7, 1.0])
+    axes = [fig.add_subplot(grid[0, 0])]               # the time plots first: fig.axes[:3]
+    axes += [fig.add_subplot(grid[k, 0], sharex=axes[0]) for k in (1, 2)]
+    ax_arm = fig.add_subplot(grid[:, 1])
     colors = {"PD only": "0.5", "none": "tab:red", "conditional": "tab:blue",
               "box + conditional": "tab:green", "back-calculation": "tab:purple"}
     lines = {s: [ax.plot([], [], lw=1.2, label=s, color=c, ls=":" if s == "PD only" else "-")[0]
@@ -560,6 +571,12 @@ def robot_windup_dashboard(run, t_final=2.0):
     for ax, label in zip(axes, ("$e_1$ (rad)", "$e_2$ (rad)", "$\\tau_1$ (N m)")):
         style(ax, ylabel=label, legend="upper right" if ax is axes[0] else None)
     axes[2].set_xlabel("time t (s)")
+    shown = {"none": "no anti-windup", "conditional": "conditional integration"}
+    arm = planar_arm()
+    views = {s: ArmView(ax_arm, arm, color=colors[s], label=label) for s, label in shown.items()}
+    _arm_axes(ax_arm, ARM_VIEW["reach"], "the arm")
+    ax_arm.legend(loc="upper left", fontsize=8)
+    motion = Motion(list(views.values()), TimeMarker(axes))
 
     def update(ki=20000.0, tau_max=35.0):
         p = ROBOT_WINDUP
@@ -574,6 +591,8 @@ def robot_windup_dashboard(run, t_final=2.0):
             ts = settling_time(res)
             parts.append(f"{s}: " + (f"settles (|e| < 0.01 rad) at {ts:.2f} s" if math.isfinite(ts)
                                      else f"does not settle (max |e| after 1 s = {res.max_error(1.0):.3g} rad)"))
+        for s, view in views.items():
+            view.follow(runs[s].t, runs[s].q, desired=arm.fk(runs[s].q_desired) if s == "none" else None)
         for j in range(2):
             fit_limits(axes[j], [0, t_final], [r.e[:, j] for r in runs.values()], cap=1.0)
         fit_limits(axes[2], [0, t_final], [r.tau[:, 0] for r in runs.values()])
@@ -581,7 +600,7 @@ def robot_windup_dashboard(run, t_final=2.0):
                         f"Ts = {_ms(p['Ts'])}")
         return "; ".join(parts)
 
-    return update, fig
+    return update, fig, motion
 
 
 # ----------------------------------------------------- exercises (contract: ctlib.course.checks; a

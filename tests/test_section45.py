@@ -629,7 +629,7 @@ def test_pi_antiwindup_dashboard_runs_the_notebook_loop(nb):
 
 
 def test_robot_windup_dashboard(nb):
-    update, fig = s45.robot_windup_dashboard(nb["run_windup"])
+    update, fig, _ = s45.robot_windup_dashboard(nb["run_windup"])
     text = timed(update)
     assert "none: does not settle" in text and "conditional: settles" in text
     e1_none = fig.axes[0].get_lines()[1].get_ydata()
@@ -651,6 +651,37 @@ def test_robot_windup_dashboard(nb):
     assert fig.axes[0].title.get_color() == "tab:red"
     dash.refresh(ki=20000.0)                           # a good value clears the warning
     assert dash.error is None and fig.axes[0].title.get_color() == "black"
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_robot_windup_dashboard_plays_the_arm_with_and_without_anti_windup(nb):
+    update, fig, motion = s45.robot_windup_dashboard(nb["run_windup"])
+    dash = Dashboard(update, fig, motion=motion, **s45.ROBOT_WINDUP_CONTROLS)
+    dash.widget()
+    *time_axes, ax_arm = fig.axes
+    assert len(time_axes) == 3 and dash.clock.max == 2000
+    assert ax_arm.get_aspect() == 1.0 and (ax_arm.get_xlabel(), ax_arm.get_ylabel()) == ("x (m)", "y (m)")
+    assert [t.get_text() for t in ax_arm.get_legend().get_texts()] == ["no anti-windup", "conditional integration"]
+    dash.refresh(ki=30000.0, tau_max=50.0)
+    full, frames = dash.full_draws, dash.frames
+    dash.clock.value = 800
+    assert dash.frames == frames + 1 and dash.full_draws == full
+    arm = setups.planar_arm()
+    none = nb["run_windup"]("none", ki=30000.0, tau_max=50.0, t_final=2.0)
+    conditional = ctlib.simulate(arm, controllers.digital_computed_torque(
+        arm, 2500.0, 100.0, ki=30000.0, anti_windup=True), setups.sinusoid_441(), 2.0,
+        dt=0.005, Ts=0.005, tau_max=50.0)                            # the library's law
+    for view, run in zip(motion.views, (none, conditional)):
+        k = np.searchsorted(run.t, 0.8, side="right") - 1
+        np.testing.assert_allclose(drawn(view), hand_of(run.q[k]), atol=1e-8)
+    np.testing.assert_allclose(np.ravel(motion.views[0].target.get_data()), hand_of(none.q_desired[k])[-1],
+                               atol=1e-12)
+    for ax in time_axes:
+        assert ax.get_lines()[-1].get_xdata()[0] == pytest.approx(0.8)
+    dash.refresh(tau_max=35.0)                                       # a new limit: the same instant
+    assert motion.time == pytest.approx(0.8) and dash.clock.value == 800
+    again = nb["run_windup"]("none", ki=30000.0, tau_max=35.0, t_final=2.0)
+    np.testing.assert_allclose(drawn(motion.views[0]), hand_of(again.q[k]), atol=1e-12)
 
 
 # ---------------------------------------------------------------------------
