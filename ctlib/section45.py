@@ -251,12 +251,19 @@ SAMPLING_CONTROLS = {
 ARM_VIEW = {"reach": ((-2.2, 2.2), (-2.2, 2.2)), "hand": ((1.65, 2.25), (-0.3, 0.3))}
 
 
-def _arm_axes(ax, limits, title):
-    """An arm view's axes: fixed limits, equal aspect, labelled in metres."""
+def _arm_axes(ax, limits, title=None):
+    """An arm view's axes: fixed limits, equal aspect, labelled in metres; no title: the legend above.
+
+    A legend outside the axes is part of the dashboard's background, not drawn again at
+    every slider move (a legend over the axes costs several ms each time).
+    """
     (x0, x1), (y0, y1) = limits
     ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal")
     style(ax, "x (m)", "y (m)", legend=None)
-    ax.set_title(title, fontsize=9)
+    if title:
+        ax.set_title(title, fontsize=9)
+    else:
+        ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=8, frameon=False)
 
 
 def continuous_ct(omega_n=10.0, t_final=10.0, x0=None, dt=0.005):
@@ -307,13 +314,12 @@ def sampling_dashboard(run, t_final=10.0):
         style(ax, legend="upper right", ncol=2)
     arm = planar_arm()
     views = []
-    for key, title in (("reach", "the arm"), ("hand", "near the hand")):
+    for key, title in (("reach", None), ("hand", "near the hand")):
         ax = axd[key]
         ghost = ArmView(ax, arm, color="0.7", label="continuous computed torque")
         ghost.links.set(lw=7, ms=9)                    # wide, under the digital arm: it shows where they part
         views += [ghost, ArmView(ax, arm, color="tab:red", label="digital, Ts from the slider")]
         _arm_axes(ax, ARM_VIEW[key], title)
-    axd["reach"].legend(loc="upper left", fontsize=7)
     motion = Motion(views, TimeMarker([ax_e, ax_t]))
 
     def update(Ts=0.02, omega_n=10.0, inner_every=1, q2_start=0.0, start_moving=False):
@@ -574,8 +580,7 @@ def robot_windup_dashboard(run, t_final=2.0):
     shown = {"none": "no anti-windup", "conditional": "conditional integration"}
     arm = planar_arm()
     views = {s: ArmView(ax_arm, arm, color=colors[s], label=label) for s, label in shown.items()}
-    _arm_axes(ax_arm, ARM_VIEW["reach"], "the arm")
-    ax_arm.legend(loc="upper left", fontsize=8)
+    _arm_axes(ax_arm, ARM_VIEW["reach"])
     motion = Motion(list(views.values()), TimeMarker(axes))
 
     def update(ki=20000.0, tau_max=35.0):

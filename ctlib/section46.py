@@ -160,7 +160,9 @@ def robustness_dashboard(laws):
     views = [ArmView(ax_arm, setup.arm, color=f"C{j}", label=label) for j, label in enumerate(labels)]
     reach = 1.1 * sum(setup.arm.values[a] for a in ("a1", "a2"))
     ax_arm.set(xlim=(-reach, reach), ylim=(-reach, reach), aspect="equal")
-    style(ax_arm, "x (m)", "y (m)", title="the arm (the plant)", legend="upper left")
+    style(ax_arm, "x (m)", "y (m)", legend=None)
+    ax_arm.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=8, frameon=False,
+                  title="the arm (the plant)", title_fontsize=8)   # outside: not redrawn at each move
     motion = Motion(views, TimeMarker([ax_e, ax_t]))
 
     def update(law=next(iter(laws)), payload=1.0, friction=0.1, kp_hand=100.0, kv_hand=6.0,
