@@ -9,14 +9,17 @@ checks share:
 
 * :func:`run_digital_ct`, the library's own digital computed torque (4.5.3)
   on Example 4.5-1 (:func:`ctlib.course.setups.example`), the independent
-  reference of the checks and tests; :func:`default_step`;
+  reference of the checks and tests; :func:`default_step`; :func:`continuous_ct`, the
+  continuous law the sampling dashboard's arm is compared with;
 * measurements: :func:`sample_rows`, :func:`sampled_and_intersample_error`,
   :func:`alternation_fraction`, :func:`settling_time`;
 * encoder records and the three velocity estimates (4.5.6)-(4.5.7);
 * ``K^c(jw)`` (4.5.8) and ``K(e^{jwT})`` (4.5.12);
 * the dashboards, each ``factory(run, ...) -> (update, fig)`` for
   :class:`ctlib.course.dashboards.Dashboard`, where ``run`` is the
-  notebook's own simulation of its law, with a ``*_CONTROLS`` dict;
+  notebook's own simulation of its law, with a ``*_CONTROLS`` dict; those
+  whose run moves the arm return ``(update, fig, motion)``, the arm in motion
+  (:mod:`ctlib.course.motion`) for ``Dashboard(..., motion=motion)``;
 * the checks of Problems 4.5-1 to 4.5-4 (contract: :mod:`ctlib.course.checks`).
 """
 from __future__ import annotations
@@ -39,7 +42,7 @@ __all__ = [
     "alternation_fraction", "settling_time",
     "EncoderRecord", "encoder_record", "estimate_velocities",
     "OUTER_PID", "pid_frequency_response", "ROBOT_WINDUP",
-    "continuous_ct", "ARM_VIEW", "sampling_dashboard", "SAMPLING_CONTROLS", "encoder_dashboard", "encoder_controls",
+    "continuous_ct", "sampling_dashboard", "SAMPLING_CONTROLS", "encoder_dashboard", "encoder_controls",
     "position_only_dashboard", "POSITION_ONLY_CONTROLS", "bode_dashboard", "BODE_CONTROLS",
     "pi_antiwindup_dashboard", "PI_CONTROLS", "robot_windup_dashboard", "ROBOT_WINDUP_CONTROLS",
     "PROBLEM_4_5_1", "PROBLEM_4_5_2", "check_4_5_1", "check_4_5_2", "check_4_5_3", "check_4_5_4",
@@ -248,7 +251,7 @@ SAMPLING_CONTROLS = {
 
 
 #: The arm views' limits (m): the whole arm (its reach, 2 m), and a window around the hand's path.
-ARM_VIEW = {"reach": ((-2.2, 2.2), (-2.2, 2.2)), "hand": ((1.65, 2.25), (-0.3, 0.3))}
+_ARM_VIEW = {"reach": ((-2.2, 2.2), (-2.2, 2.2)), "hand": ((1.65, 2.25), (-0.3, 0.3))}
 
 
 def _arm_axes(ax, limits, title=None):
@@ -319,7 +322,7 @@ def sampling_dashboard(run, t_final=10.0):
         ghost = ArmView(ax, arm, color="0.7", label="continuous computed torque")
         ghost.links.set(lw=7, ms=9)                    # wide, under the digital arm: it shows where they part
         views += [ghost, ArmView(ax, arm, color="tab:red", label="digital, Ts from the slider")]
-        _arm_axes(ax, ARM_VIEW[key], title)
+        _arm_axes(ax, _ARM_VIEW[key], title)
     motion = Motion(views, TimeMarker([ax_e, ax_t]))
 
     def update(Ts=0.02, omega_n=10.0, inner_every=1, q2_start=0.0, start_moving=False):
@@ -580,7 +583,7 @@ def robot_windup_dashboard(run, t_final=2.0):
     shown = {"none": "no anti-windup", "conditional": "conditional integration"}
     arm = planar_arm()
     views = {s: ArmView(ax_arm, arm, color=colors[s], label=label) for s, label in shown.items()}
-    _arm_axes(ax_arm, ARM_VIEW["reach"])
+    _arm_axes(ax_arm, _ARM_VIEW["reach"])
     motion = Motion(list(views.values()), TimeMarker(axes))
 
     def update(ki=20000.0, tau_max=35.0):

@@ -5,8 +5,9 @@ The error system of computed torque is n double integrators (4.6.11),
 ``x = [e; e']``, with ``u = -Kp e - Kv e'`` (4.6.14).  The notebook derives the
 Riccati blocks and (4.6.15), and writes the laws, the loop L(s), the Kalman
 inequality and the RK4 step rule; this module keeps the error system, the
-laws' parameter vector, the two dashboards (``(update, fig, controls)``, driven
-by tests/) and the checks of Problems 4.6-1 and 4.6-2.
+laws' parameter vector, the two dashboards (``(update, fig, controls)``, and for
+the robustness one, whose arms move, ``(update, fig, controls, motion)``; driven by
+tests/) and the checks of Problems 4.6-1 and 4.6-2.
 """
 from __future__ import annotations
 
