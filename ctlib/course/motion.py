@@ -55,12 +55,16 @@ def joint_points(arm, q):
     ndarray, shape (n + 1, 3) or (N, n + 1, 3)
         Point 0 is the base; point n is the end effector (``arm.fk``'s position).
     """
+    return _points(_dh_rows(arm), q, arm.name)
+
+
+def _points(rows, q, name):
+    """:func:`joint_points` from the numeric DH rows (an ArmView keeps its arm's rows)."""
     q = np.asarray(q, dtype=float)
     single = q.ndim == 1
     q = np.atleast_2d(q)
-    rows = _dh_rows(arm)
     if q.shape[1] != len(rows):
-        raise ValueError(f"q: expected {len(rows)} joint values per sample for {arm.name}, got shape {q.shape}")
+        raise ValueError(f"q: expected {len(rows)} joint values per sample for {name}, got shape {q.shape}")
     T = np.broadcast_to(np.eye(4), (len(q), 4, 4)).copy()
     points = [T[:, :3, 3].copy()]
     for j, (joint, a, alpha, d, theta) in enumerate(rows):
@@ -110,8 +114,9 @@ class ArmView:
         self.three_d = hasattr(ax, "zaxis")
         if not self.three_d and not _is_planar(arm):
             raise ValueError(f"ax: {arm.name} is not a planar arm; give a 3-D axes (projection='3d')")
+        self._rows = _dh_rows(arm)               # sympy once; each run is numpy only
         self.t = np.zeros(1)
-        self.points = joint_points(arm, np.zeros((1, arm.n)))
+        self.points = _points(self._rows, np.zeros((1, arm.n)), arm.name)
         self.desired = None
         kw = dict(color=color)
         self.links = self._line("o-", lw=3, ms=5, label=label, zorder=4, **kw)
@@ -131,7 +136,7 @@ class ArmView:
         t, q = np.asarray(t, dtype=float), np.asarray(q, dtype=float)
         if t.ndim != 1 or q.shape != (len(t), self.arm.n):
             raise ValueError(f"q: expected shape ({len(t)}, {self.arm.n}) to go with t, got {q.shape}")
-        self.t, self.points = t, joint_points(self.arm, q)
+        self.t, self.points = t, _points(self._rows, q, self.arm.name)
         self.desired = None if desired is None else np.asarray(desired, dtype=float)
         if self.desired is not None and len(self.desired) != len(t):
             raise ValueError(f"desired: expected {len(t)} points to go with t, got {len(self.desired)}")
