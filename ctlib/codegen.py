@@ -24,6 +24,22 @@ default ``~/.cache/ctlib``) under a name made from a hash of the chain
 description and of the ctlib files that write the code, so the derivation
 itself is also done only once per arm and an edit of ctlib regenerates it.
 A damaged cached file is deleted and generated again (:func:`load_module`).
+
+A shipped cache (a class image): ``$CTLIB_SYSTEM_CACHE`` names a folder
+filled ahead of time (``CTLIB_CACHE_DIR=<folder> python -m
+ctlib.course.warm``) that may be read-only.  numba would not read it: it
+keeps machine code in ``__pycache__`` beside the module only where it can
+write, and otherwise compiles again into its own per-user cache.  So a
+module found in the shipped cache but not in the user's :func:`cache_dir`
+appears there as a symbolic link, and so does each of its numba files
+(``__pycache__/<module>.<function>-<line>.py311.nbi`` / ``.nbc``).  numba
+then reads the shipped machine code through the links and writes what is
+new (a student's law, a function compiled for another CPU) as real files
+beside them, replacing a link and never touching the shipped file.  A
+damaged shipped module is not linked; a shipped numba file that does not fit
+(another numba version or CPU) is compiled again into the user cache.  Each
+says so with a :class:`CacheWarning`.  Machine code fits another machine's
+CPU only if both set ``NUMBA_CPU_NAME=generic``.
 """
 from __future__ import annotations
 
@@ -40,7 +56,7 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["cache_dir", "load_module", "generate_source", "write_generated", "CacheWarning",
+__all__ = ["cache_dir", "system_cache_dir", "load_module", "generate_source", "write_generated", "CacheWarning",
            "CODEGEN_VERSION", "load_jit_module", "load_generated", "generated_path",
            "is_compiled", "compiled_loop",
            "law_signature", "LAW_SIGNATURE_TEXT"]
@@ -94,6 +110,53 @@ def cache_dir() -> Path:
     warnings.warn(f"ctlib cache folder {wanted} {problem}; using {fallback} instead "
                   "(set CTLIB_CACHE_DIR to choose another)", CacheWarning, stacklevel=2)
     return fallback
+
+
+def system_cache_dir():
+    """The shipped, possibly read-only cache ``$CTLIB_SYSTEM_CACHE``, or None when unset.
+
+    See the module's docstring: its modules and their machine code are used
+    through links from the user's :func:`cache_dir`.
+    """
+    env = os.environ.get("CTLIB_SYSTEM_CACHE")
+    return Path(env) if env else None
+
+
+def _link_shipped(path):
+    """Link the shipped copy of the module ``path`` and its numba files beside ``path``.
+
+    Returns True when ``path`` now leads to the shipped module; False when
+    there is none (or it is damaged: then with a :class:`CacheWarning`), and
+    the caller generates the module itself.
+    """
+    shipped = system_cache_dir()
+    if shipped is None or path.parent.resolve() == shipped.resolve():
+        return False
+    source = shipped / path.name
+    try:
+        text = source.read_text(encoding="utf-8", errors="replace")
+    except OSError:                               # not shipped (or unreadable): nothing to use
+        return False
+    if _seal_problem(text):
+        warnings.warn(f"ctlib cache: the shipped {source} is damaged ({_seal_problem(text)}); "
+                      f"generated again into {path.parent}", CacheWarning, stacklevel=3)
+        return False
+    pycache = path.parent / "__pycache__"
+    pycache.mkdir(exist_ok=True)
+    for f in _numba_files(source):
+        _symlink(pycache / f.name, f)
+    if path.is_symlink():                         # left by an older image: its target is gone
+        path.unlink()
+    _symlink(path, source)                        # last: the module never comes without its code
+    return True
+
+
+def _symlink(link, target):
+    """``link`` -> ``target``, unless ``link`` exists already (another kernel made it)."""
+    try:
+        link.symlink_to(target)
+    except FileExistsError:
+        pass
 
 
 def _unusable(folder, mode):
@@ -320,7 +383,7 @@ def load_module(chain, derive):
     if name in sys.modules:
         return sys.modules[name]
     path = cache_dir() / f"arm_{key}.py"
-    if not path.exists():
+    if not path.exists() and not _link_shipped(path):
         write_generated(path, _sealed(generate_source(derive(chain))))
     try:
         return _import(name, path)
@@ -349,10 +412,11 @@ def _sealed(source):
 
 def _import(name, path):
     """Import the generated module at ``path`` after checking it and its numba cache."""
-    body, seal, digest = path.read_text(encoding="utf-8", errors="replace").rpartition(_SEAL)
-    if not seal or digest != hashlib.sha256(body.encode()).hexdigest() + "\n":
-        raise _Damaged("its checksum line is missing or does not match")
+    problem = _seal_problem(path.read_text(encoding="utf-8", errors="replace"))
+    if problem:
+        raise _Damaged(problem)
     _drop_damaged_numba_files(path)
+    links = _shipped_links(path)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
@@ -360,6 +424,7 @@ def _import(name, path):
         spec.loader.exec_module(module)
         if not hasattr(module, "PARAMS"):
             raise _Damaged("it defines no PARAMS")
+        _warn_recompiled(links)          # functions with a signature compile on import
     except SyntaxError as exc:
         del sys.modules[name]
         raise _Damaged(f"SyntaxError: {exc.msg}, line {exc.lineno}") from None
@@ -367,6 +432,29 @@ def _import(name, path):
         del sys.modules[name]
         raise
     return module
+
+
+def _seal_problem(text):
+    """"" if the last line of ``text`` is the SHA-256 of the rest, else what is wrong."""
+    body, seal, digest = text.rpartition(_SEAL)
+    if not seal or digest != hashlib.sha256(body.encode()).hexdigest() + "\n":
+        return "its checksum line is missing or does not match"
+    return ""
+
+
+def _shipped_links(path):
+    """The numba files of ``path`` that are still links to the shipped cache."""
+    return [f for f in _numba_files(path) if f.is_symlink()]
+
+
+def _warn_recompiled(links):
+    """Warn if numba replaced any of ``links`` (shipped machine code that did not fit)."""
+    redone = [f.name for f in links if not f.is_symlink()]
+    if redone:
+        warnings.warn(f"ctlib cache: the shipped machine code {', '.join(redone)} does not fit "
+                      "this machine (another numba version or CPU); compiled again into "
+                      f"{links[0].parent} (warm and run with NUMBA_CPU_NAME=generic to share it)",
+                      CacheWarning, stacklevel=4)
 
 
 def _numba_files(path):
@@ -398,8 +486,8 @@ def _drop_damaged_numba_files(path):
         except Exception:                  # unknown opcode, truncated stream, ...
             complete = False
         if not complete:
+            damaged.append(f.name + (" (a link to the shipped cache)" if f.is_symlink() else ""))
             f.unlink(missing_ok=True)
-            damaged.append(f.name)
     if damaged:
         warnings.warn(f"ctlib cache: damaged numba cache file(s) {', '.join(damaged)} in "
                       f"{path.parent / '__pycache__'} deleted; compiled again on first use",
@@ -454,8 +542,11 @@ def generated_path(prefix, source, folder=None):
 
 
 def is_compiled(path, function="*"):
-    """True when numba has machine code of ``function`` of the generated module ``path`` on disk."""
-    return any((path.parent / "__pycache__").glob(f"{path.stem}.{function}-*.nbi"))
+    """True when numba has machine code of ``function`` of the generated module ``path`` on disk
+    (beside it, or in the shipped cache, :func:`system_cache_dir`)."""
+    folders = [path.parent, system_cache_dir()]
+    return any(any((f / "__pycache__").glob(f"{path.stem}.{function}-*.nbi"))
+               for f in folders if f is not None)
 
 
 def load_generated(prefix, source, folder=None):
@@ -471,7 +562,7 @@ def load_generated(prefix, source, folder=None):
     name = f"ctlib_generated_{path.stem}"
     if name in sys.modules:
         return sys.modules[name]
-    if not path.exists():
+    if not path.exists() and not _link_shipped(path):
         write_generated(path, source)
     try:
         return _import(name, path)
@@ -509,12 +600,14 @@ def compiled_loop(module):
         if not is_compiled(Path(module.__file__), "run"):
             print(f"ctlib: compiling the simulation loop for the {module.ARM_NAME} (once per "
                   "machine and arm; about 5-10 s) ...", flush=True)
+        links = _shipped_links(Path(module.__file__))
         vec, mat = types.float64[::1], types.float64[:, ::1]
         sig = types.UniTuple(types.int64, 2)(
             types.FunctionType(law_signature()), vec, vec, types.int64, types.float64,
             types.int64, types.float64[:, :, ::1], types.boolean, mat, mat, types.int64[::1],
             vec, vec, types.boolean, vec, mat, mat, mat, vec)
         loop = njit(sig, cache=True, nogil=True)(module.run)
+        _warn_recompiled(links)
         module._compiled_run = loop
     return loop
 
