@@ -72,6 +72,17 @@ def rss_mb(pid):
     raise RuntimeError(f"no VmRSS for process {pid}")
 
 
+def unique_mb(pid):
+    """Memory only process ``pid`` uses, in MB (USS: private pages of /proc/<pid>/smaps_rollup);
+    RSS also counts the shared libraries (numba's LLVM, scipy, ...) that K kernels share."""
+    total = 0
+    with open(f"/proc/{pid}/smaps_rollup") as fh:
+        for line in fh:
+            if line.startswith(("Private_Clean:", "Private_Dirty:")):
+                total += int(line.split()[1])
+    return total / 1024
+
+
 def cpu_seconds(pid):
     """User + system CPU time of process ``pid`` so far (s)."""
     with open(f"/proc/{pid}/stat") as fh:
@@ -146,7 +157,7 @@ def step(students, rate, seconds):
     return {"K": len(students), "moves": moves, "median": statistics.median(everything),
             "p95": percentile(everything, 0.95), "max": max(everything),
             "cpu_per_move": cpu / moves, "load": cpu / wall,
-            "rss": [rss_mb(s.pid) for s in students]}
+            "rss": [rss_mb(s.pid) for s in students], "uss": [unique_mb(s.pid) for s in students]}
 
 
 def measure(ks=(1, 2, 4, 8, 16), rate=2.0, seconds=15.0, verbose=True):
@@ -161,7 +172,7 @@ def measure(ks=(1, 2, 4, 8, 16), rate=2.0, seconds=15.0, verbose=True):
             students.append(Student())
         setups = [s.run(SETUP) for s in students[1:]]
         drawn = [rss_mb(s.pid) for s in students]
-        info = {"first_setup": setup_first, "setup": statistics.median(setups) if setups else setup_first,
+        info = {"uss_drawn": [unique_mb(s.pid) for s in students], "first_setup": setup_first, "setup": statistics.median(setups) if setups else setup_first,
                 "rss_drawn": drawn, "start": time.perf_counter() - t0}
         if verbose:
             print(f"{len(students)} kernels ready in {info['start']:.0f} s; RSS after drawing "
@@ -191,15 +202,16 @@ def table(rows, info, rate, seconds):
              f"Setting up a kernel (import, law, dashboard, first frame) took {info['first_setup']:.1f} s "
              f"for the first and {info['setup']:.1f} s (median) for the others (cache warm). Memory "
              f"after the dashboard is drawn: {statistics.median(drawn):.0f} MB per kernel (median; "
-             f"{min(drawn):.0f}-{max(drawn):.0f}).",
+             f"{min(drawn):.0f}-{max(drawn):.0f}); of it private to the kernel (USS, the rest is shared "
+             f"libraries such as numba's LLVM): {statistics.median(info['uss_drawn']):.0f} MB.",
              "",
              "| K kernels | moves | median | p95 | max | kernel CPU per move | cores busy | "
-             "RSS per kernel after (median, max) | p95 <= 200 ms |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "RSS per kernel after (median, max) | USS per kernel (median) | p95 <= 200 ms |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
         lines.append(f"| {r['K']} | {r['moves']} | {1e3 * r['median']:.0f} ms | {1e3 * r['p95']:.0f} ms | "
                      f"{1e3 * r['max']:.0f} ms | {1e3 * r['cpu_per_move']:.0f} ms | {r['load']:.2f} | "
-                     f"{statistics.median(r['rss']):.0f} MB, {max(r['rss']):.0f} MB | "
+                     f"{statistics.median(r['rss']):.0f} MB, {max(r['rss']):.0f} MB | {statistics.median(r['uss']):.0f} MB | "
                      f"{'yes' if r['p95'] <= 0.2 else '**no**'} |")
     return "\n".join(lines)
 
