@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from .. import arms, cartesian, controllers, paths, simulate
+from . import setups
 
 __all__ = ["warm"]
 
@@ -50,6 +51,12 @@ def warm(verbose=True):
     circle = paths.circle((1.2, 0.8), 0.2, 2 * math.pi)
     cartesian.simulate_cartesian(planar, cartesian.cartesian_computed_torque(planar, circle, 100.0, 20.0),
                                  0.02, dt=0.005)
+    # Section 4.7's set-up as the notebook runs it: the run above stops at t = 0 (a singular
+    # start), and here the arrays reach h(q) and J(q) along the run (fk_batch, jacobian_batch)
+    # with other numba types (read-only or not), which compile once more.
+    s47 = setups.example("4.7")
+    cartesian.simulate_cartesian(s47.arm, cartesian.cartesian_computed_torque(s47.arm, s47.reference, 100.0, 20.0),
+                                 0.02, dt=s47.dt, x0=s47.x0)
     if verbose:
         print(f"ctlib warm: Cartesian computed torque ready ({time.perf_counter() - t0:.1f} s)", flush=True)
     return time.perf_counter() - start
