@@ -5,11 +5,13 @@ Run from the repository root::
 
     .venv/bin/python -m benchmarks.image            # print the table
     .venv/bin/python -m benchmarks.image --write    # and put it into RESULTS.md
+    .venv/bin/python -m benchmarks.image --notebooks all --write   # the notebooks too (~15 min)
 
 There is no docker here, so the image is imitated step by step.  As
 ``binder/postBuild`` does: ``python -m ctlib.course.warm`` with
-``CTLIB_CACHE_DIR`` set to a fresh folder (the shipped cache), then
-``chmod -R a-w`` on it.  As ``binder/start`` does: each row runs in a fresh
+``CTLIB_CACHE_DIR`` set to a fresh folder (the shipped cache), with
+``--notebooks`` every notebook run once into it as well (nbconvert, test
+mode), then ``chmod -R a-w`` on it.  As ``binder/start`` does: each row runs in a fresh
 interpreter with ``CTLIB_SYSTEM_CACHE`` naming that folder, as a student:
 an empty ``HOME`` of its own and, when this runs as root (who may write
 anywhere), another user (``setpriv``, uid 65534), so the read-only folder
@@ -21,7 +23,10 @@ simulation (arm, controller and a 10 s run of Example 4.4-1's path), and a
 second identical run; "compiled" counts numba files the student's process
 wrote (a real file, not a link to the shipped cache, in its own cache) and
 numba's own cache misses of the generated modules' functions (dispatcher
-``stats``).  Target: first simulation <= 1 s and nothing compiled.
+``stats``).  Target: first simulation <= 1 s and nothing compiled.  With
+``--notebooks`` a second table: each notebook run top to bottom by a student
+(nbconvert in a fresh kernel, as that user), its cells' times as nbclient
+records them, and the numba files the student's kernel wrote.
 """
 from __future__ import annotations
 
@@ -178,6 +183,48 @@ def run_student(code, shipped, home, cpu=None, timeout=600):
                           capture_output=True, text=True, timeout=timeout)
 
 
+def run_notebooks(notebooks, out, env, prefix=()):
+    """Execute ``notebooks`` as binder/postBuild does (test mode, outputs into ``out``)."""
+    done = subprocess.run([*prefix, sys.executable, "-m", "nbconvert", "--to", "notebook", "--execute",
+                           "--ExecutePreprocessor.timeout=600", "--output-dir", str(out),
+                           *map(str, notebooks)], env=dict(env, CTLIB_TEST="1"),
+                          capture_output=True, text=True, timeout=3600)
+    if done.returncode != 0:
+        raise RuntimeError(f"running the notebooks failed:\n{done.stderr[-3000:]}")
+
+
+def cell_seconds(path):
+    """(seconds, source) of each executed code cell of the notebook at ``path`` (nbclient's timing)."""
+    from datetime import datetime
+
+    def at(stamp):
+        return datetime.fromisoformat(stamp.replace("Z", "+00:00"))
+
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    out = []
+    for c in cells:
+        timing = c.get("metadata", {}).get("execution", {})
+        if c["cell_type"] == "code" and "shell.execute_reply" in timing:
+            seconds = (at(timing["shell.execute_reply"]) - at(timing["iopub.execute_input"])).total_seconds()
+            out.append((seconds, "".join(c["source"])))
+    return out
+
+
+def notebook_run(notebook, shipped, folder, cpu=None):
+    """A student runs ``notebook`` top to bottom in a fresh kernel; (cell times, files compiled)."""
+    home = make_home(folder)
+    copy = home / notebook.name
+    shutil.copy(notebook, copy)
+    if as_student():
+        os.chown(copy, STUDENT_UID, STUDENT_UID)          # nbconvert writes the executed copy over it
+    env = environment(home, CTLIB_SYSTEM_CACHE=shipped, NUMBA_CPU_NAME=cpu)
+    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env['PATH']}"
+    run_notebooks([copy], home, env, as_student())
+    pycache = home / ".cache" / "ctlib" / "__pycache__"
+    written = [p.name for p in pycache.glob("*.nb[ic]") if not p.is_symlink()] if pycache.is_dir() else []
+    return cell_seconds(copy), written
+
+
 def first_run(arm, law, shipped, home, cpu=None):
     """One row: a fresh student's first simulation; the numbers FIRST_RUN prints."""
     code = FIRST_RUN.replace("ARM", arm).replace("LAW", law)
@@ -187,12 +234,21 @@ def first_run(arm, law, shipped, home, cpu=None):
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def measure(cpu="generic", verbose=True):
-    """Warm, freeze, and run every row with a new HOME each; (rows, warm seconds, shipped MB)."""
+def measure(cpu="generic", notebooks=(), verbose=True):
+    """Warm (and run ``notebooks`` into the cache), freeze, and run every row with a new HOME
+    each, then each notebook as a student; (rows, notebook rows, warm seconds, shipped MB)."""
     base = open_folder()
     try:
         shipped = base / "shipped"
         seconds = warm(shipped, cpu)
+        if notebooks:
+            t0 = time.perf_counter()
+            env = dict(os.environ, CTLIB_CACHE_DIR=str(shipped), PYTHONPATH=str(ROOT))
+            env.pop("CTLIB_SYSTEM_CACHE", None)
+            if cpu:
+                env["NUMBA_CPU_NAME"] = cpu
+            run_notebooks(notebooks, base / "build-outputs", env)
+            seconds += time.perf_counter() - t0
         size = sum(p.stat().st_size for p in shipped.rglob("*") if p.is_file()) / 1e6
         freeze(shipped)
         rows = []
@@ -205,18 +261,44 @@ def measure(cpu="generic", verbose=True):
             if verbose:
                 print(f"{label}: first {result['first']:.2f} s, misses {result['misses']}, "
                       f"written {len(result['written'])}", file=sys.stderr, flush=True)
-        return rows, seconds, size
+        nb_rows = []
+        for k, notebook in enumerate(notebooks):
+            folder = base / f"reader{k}"
+            folder.mkdir()
+            folder.chmod(0o755)
+            cells, written = notebook_run(notebook, shipped, folder, cpu)
+            nb_rows.append((notebook.name, cells, written))
+            if verbose:
+                print(f"{notebook.name}: {sum(t for t, _ in cells):.1f} s, written {len(written)}",
+                      file=sys.stderr, flush=True)
+        return rows, nb_rows, seconds, size
     finally:
         thaw_and_remove(base)
 
 
-def table(rows, seconds, size, cpu):
+def notebook_table(nb_rows):
+    """Markdown rows: each notebook run by a student in the image."""
+    lines = ["", "Each notebook run top to bottom by a student in a fresh kernel of the image (nbconvert, "
+             "test mode), after postBuild ran the notebooks once into the shipped cache:", "",
+             "| notebook | all cells | slowest cell | first cell that simulates (the whole cell) | numba files "
+             "compiled by the student |", "|---|---:|---:|---:|---:|"]
+    for name, cells, written in nb_rows:
+        slowest = max(cells)
+        first = next(((t, src) for t, src in cells if re.search(r"simulate(_cartesian)?\(", src)
+                      and not src.lstrip().startswith("def ")), (float("nan"), ""))
+        lines.append(f"| {name} | {sum(t for t, _ in cells):.1f} s | {slowest[0]:.1f} s "
+                     f"(`{slowest[1].splitlines()[0][:40]}`) | {first[0]:.2f} s | {len(written)} |")
+    return "\n".join(lines)
+
+
+def table(rows, seconds, size, cpu, notebooks=False):
     """The Markdown of one run of :func:`measure`."""
+    what = "`python -m ctlib.course.warm`" + (" and every notebook once" if notebooks else "")
     load = os.getloadavg()[0]
     lines = [f"Measured {time.strftime('%Y-%m-%d %H:%M')} by `python -m benchmarks.image`, "
              f"{os.cpu_count()} CPUs, 1-minute load {load:.1f} at the end, NUMBA_CPU_NAME="
-             f"{cpu or '(unset: the host CPU)'}. Warming the shipped cache (`python -m "
-             f"ctlib.course.warm`, as binder/postBuild does) took {seconds:.0f} s and wrote "
+             f"{cpu or '(unset: the host CPU)'}. Warming the shipped cache ({what}, as "
+             f"binder/postBuild does) took {seconds:.0f} s and wrote "
              f"{size:.1f} MB; then `chmod -R a-w`, and each row is a fresh interpreter as "
              "another user with an empty HOME and CTLIB_SYSTEM_CACHE set (as binder/start does).",
              "",
@@ -248,11 +330,17 @@ def main(argv=None):
     parser.add_argument("--cpu", default="generic",
                         help="NUMBA_CPU_NAME for warming and running ('host' leaves it unset; "
                              "default generic, as binder/ sets it)")
+    parser.add_argument("--notebooks", default="",
+                        help="also run these notebooks (comma-separated names in notebooks/, or "
+                             "'all') into the cache at build time, then each as a student")
     parser.add_argument("--write", action="store_true", help="put the table into RESULTS.md")
     args = parser.parse_args(argv)
     cpu = None if args.cpu == "host" else args.cpu
-    rows, seconds, size = measure(cpu)
-    text = table(rows, seconds, size, cpu)
+    folder = ROOT / "notebooks"
+    notebooks = (sorted(folder.glob("*.ipynb")) if args.notebooks == "all" else
+                 [folder / n for n in args.notebooks.split(",") if n])
+    rows, nb_rows, seconds, size = measure(cpu, notebooks)
+    text = table(rows, seconds, size, cpu, bool(nb_rows)) + (notebook_table(nb_rows) if nb_rows else "")
     print(text)
     if args.write:
         write(text)

@@ -244,8 +244,12 @@ def test_binder_start_points_ctlib_at_the_cache_post_build_fills(tmp_path):
     binder = image.ROOT / "binder"
     assert (binder / "environment.yml").resolve() == (image.ROOT / "environment.yml").resolve()
     post_build = (binder / "postBuild").read_text()
-    assert "NUMBA_CPU_NAME=generic CTLIB_CACHE_DIR=\"$shipped\" python -m ctlib.course.warm" in post_build
-    assert "chmod -R a-w \"$shipped\"" in post_build
+    steps = ["export NUMBA_CPU_NAME=generic", 'CTLIB_CACHE_DIR="$shipped" python -m ctlib.course.warm',
+             'CTLIB_CACHE_DIR="$shipped" CTLIB_TEST=1 jupyter nbconvert --to notebook --execute',
+             'chmod -R a-w "$shipped"']                     # in this order, as benchmarks/image.py
+    lines = [ln.strip() for ln in post_build.splitlines()]
+    where = [next((k for k, ln in enumerate(lines) if ln.startswith(step)), -1) for step in steps]
+    assert -1 not in where and where == sorted(where), dict(zip(steps, where))
     assert os.access(binder / "postBuild", os.X_OK) and os.access(binder / "start", os.X_OK)
     path = f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"
     line = next(ln for ln in post_build.splitlines() if ln.startswith("shipped="))
