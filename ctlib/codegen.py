@@ -56,8 +56,8 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["cache_dir", "system_cache_dir", "load_module", "generate_source", "write_generated", "CacheWarning",
-           "CODEGEN_VERSION", "load_jit_module", "load_generated", "generated_path",
+__all__ = ["cache_dir", "system_cache_dir", "load_module", "generate_source", "write_generated",
+           "CacheWarning", "CODEGEN_VERSION", "load_jit_module", "load_generated", "generated_path",
            "is_compiled", "compiled_loop",
            "law_signature", "LAW_SIGNATURE_TEXT"]
 
@@ -137,14 +137,16 @@ def _link_shipped(path):
         text = source.read_text(encoding="utf-8", errors="replace")
     except OSError:                               # not shipped (or unreadable): nothing to use
         return False
-    if _seal_problem(text):
-        warnings.warn(f"ctlib cache: the shipped {source} is damaged ({_seal_problem(text)}); "
+    problem = _seal_problem(text)
+    if problem:
+        warnings.warn(f"ctlib cache: the shipped {source} is damaged ({problem}); "
                       f"generated again into {path.parent}", CacheWarning, stacklevel=3)
         return False
     pycache = path.parent / "__pycache__"
     pycache.mkdir(exist_ok=True)
     for f in _numba_files(source):
-        _symlink(pycache / f.name, f)
+        if os.access(f, os.R_OK):                 # numba would raise on an unreadable one
+            _symlink(pycache / f.name, f)
     if path.is_symlink():                         # left by an older image: its target is gone
         path.unlink()
     _symlink(path, source)                        # last: the module never comes without its code
