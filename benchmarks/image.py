@@ -278,16 +278,17 @@ def measure(cpu="generic", notebooks=(), verbose=True):
 
 def notebook_table(nb_rows):
     """Markdown rows: each notebook run by a student in the image."""
-    lines = ["", "Each notebook run top to bottom by a student in a fresh kernel of the image (nbconvert, "
+    lines = ["", "", "Each notebook run top to bottom by a student in a fresh kernel of the image (nbconvert, "
              "test mode), after postBuild ran the notebooks once into the shipped cache:", "",
              "| notebook | all cells | slowest cell | first cell that simulates (the whole cell) | numba files "
              "compiled by the student |", "|---|---:|---:|---:|---:|"]
     for name, cells, written in nb_rows:
         slowest = max(cells)
         first = next(((t, src) for t, src in cells if re.search(r"simulate(_cartesian)?\(", src)
-                      and not src.lstrip().startswith("def ")), (float("nan"), ""))
+                      and not src.lstrip().startswith("def ")), None)
         lines.append(f"| {name} | {sum(t for t, _ in cells):.1f} s | {slowest[0]:.1f} s "
-                     f"(`{slowest[1].splitlines()[0][:40]}`) | {first[0]:.2f} s | {len(written)} |")
+                     f"(`{slowest[1].splitlines()[0][:40]}`) | {f'{first[0]:.2f} s' if first else '-'} | "
+                     f"{len(written)} |")
     return "\n".join(lines)
 
 
