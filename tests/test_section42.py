@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 import ctlib
 import notebook_code
 from ctlib import section42 as s42
-from ctlib.course import figures
+from ctlib.course import dashboards, figures, motion
 
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "4.2-path-generation.ipynb"
 NOTEBOOK_DEFINES = ("def workspace_message", "def circle_dashboard", "VIA_TIMES = ", "def profile_figure",
@@ -25,8 +25,9 @@ NOTEBOOK_DEFINES = ("def workspace_message", "def circle_dashboard", "VIA_TIMES 
 @pytest.fixture(scope="module")
 def nb():
     """The notebook's workspace test and dashboards, executed from its cells (what a student runs)."""
-    ns = {"np": np, "ctlib": ctlib, "textwrap": textwrap, "Figure": Figure,
-          **{name: getattr(figures, name) for name in ("new_figure", "style", "fit_limits", "draw_planar_arm")}}
+    ns = {"np": np, "ctlib": ctlib, "textwrap": textwrap, "Figure": Figure, "Dashboard": dashboards.Dashboard,
+          **{name: getattr(figures, name) for name in ("new_figure", "style", "fit_limits", "draw_planar_arm")},
+          **{name: getattr(motion, name) for name in ("ArmView", "Motion", "TimeMarker")}}
     return notebook_code.namespace(NOTEBOOK.name, NOTEBOOK_DEFINES, ns)
 
 
@@ -82,29 +83,43 @@ def test_workspace_message_agrees_with_the_joint_space_path(nb):
 
 # --- dashboards ---------------------------------------------------------------------------
 
+def _circle_views(motion):
+    """The arm on the chosen branch and the faint other elbow, by their legend labels."""
+    arm, = [v for v in motion.views if v.links.get_label().startswith("arm")]
+    other, = [v for v in motion.views if v.links.get_label() == "other elbow"]
+    return arm, other
+
+
 def test_circle_dashboard(nb):
-    update, fig = nb["circle_dashboard"](2.0, 2.0)
+    update, fig, motion = nb["circle_dashboard"](2.0, 2.0)
     text = timed(update)
-    assert "FK(IK) misses the point by" in text and "elbow down" in text
-    arm_line = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "arm"][0]
-    traced = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "traced so far"][0]
+    assert "FK(IK) misses the circle by at most" in text and "elbow down" in text
+    view, other = _circle_views(motion)
     for t in (0.0, 1.3, 4.0):
-        text = timed(update, t=t, elbow="up")
-        hand = np.array(arm_line.get_data())[:, -1]
-        np.testing.assert_allclose(hand, [2 + 0.5 * np.cos(t), 1 + 0.5 * np.sin(t)], atol=1e-12)
-        np.testing.assert_allclose(np.array(traced.get_data())[:, -1], hand, atol=1e-12)
-        theta2_marker = fig.axes[2].get_lines()[1].get_ydata()[0]
-        assert theta2_marker < 0                                  # elbow up: theta2 < 0
+        text = timed(update, elbow="up")
+        motion.show(t)
+        k = np.searchsorted(view.t, t, side="right") - 1
+        hand = np.array(view.links.get_data())[:, -1]
+        np.testing.assert_allclose(hand, [2 + 0.5 * np.cos(view.t[k]), 1 + 0.5 * np.sin(view.t[k])], atol=1e-12)
+        np.testing.assert_allclose(np.array(view.trace.get_data())[:, -1], hand, atol=1e-12)
+        np.testing.assert_allclose(np.array(view.target.get_data()).ravel(), hand, atol=1e-12)
+        np.testing.assert_allclose(np.array(other.links.get_data())[:, -1], hand, atol=1e-12)   # same hand,
+        assert np.hypot(*(np.array(other.links.get_data())[:, 1] - np.array(view.links.get_data())[:, 1])) > 0.1  # other elbow
+        theta2 = np.unwrap(np.radians(fig.axes[2].get_lines()[0].get_ydata()))
+        assert (theta2 < 0).all()                                    # elbow up: theta2 < 0
+        assert motion.marker.lines[0].get_xdata()[0] == pytest.approx(t)
     text = timed(update, x_c=3.8, y_c=0.0)
     assert text.startswith("⚠ circle leaves the workspace") and "⚠" in fig.axes[0].get_title()
-    assert len(arm_line.get_xdata()) == 0
-    text = timed(update, t=2.0, x_c=-1.0, y_c=2.0, radius=0.8)      # any reachable circle
-    assert "misses the point by" in text and len(arm_line.get_xdata()) == 3
+    motion.show(2.0)
+    assert np.isnan(np.array(view.links.get_data(), dtype=float)[:, 1:]).all()      # no arm drawn (the base stays)
+    text = timed(update, x_c=-1.0, y_c=2.0, radius=0.8)               # any reachable circle
+    motion.show(2.0)
+    assert "misses the circle by" in text and np.isfinite(np.array(view.links.get_data())).all()
 
 
 def test_circle_dashboard_joint_plot_matches_the_ik(nb):
-    update, fig = nb["circle_dashboard"](2.0, 2.0)
-    for params in (dict(t=1.0), dict(x_c=1.5, y_c=-1.0, radius=0.7, elbow="up")):
+    update, fig, motion = nb["circle_dashboard"](2.0, 2.0)
+    for params in (dict(), dict(x_c=1.5, y_c=-1.0, radius=0.7, elbow="up")):
         timed(update, **params)
         center = (params.get("x_c", 2.0), params.get("y_c", 1.0))
         circle = ctlib.paths.circle(center, params.get("radius", 0.5))
@@ -113,6 +128,54 @@ def test_circle_dashboard_joint_plot_matches_the_ik(nb):
             q = ctlib.paths.joint_space(circle, 2.0, 2.0, params.get("elbow", "down"))(t_line)[0]
             np.testing.assert_allclose(np.cos(np.radians(deg)), np.cos(q[:, j]), atol=1e-9)
             np.testing.assert_allclose(np.sin(np.radians(deg)), np.sin(q[:, j]), atol=1e-9)
+
+
+@pytest.fixture
+def circle_dash(nb):
+    """The notebook's circle dashboard, built by its own cell, with its widgets (no page)."""
+    ns = dict(nb, A1=2.0, A2=2.0)
+    notebook_code.namespace(NOTEBOOK.name, ("update_circle, fig_circle",), ns)
+    dash = ns["dash_circle"]
+    dash.widget()
+    return dash
+
+
+needs_ipympl = pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+
+
+@needs_ipympl
+def test_circle_dashboard_plays_the_ik_path(circle_dash):
+    dash = circle_dash
+    view, other = _circle_views(dash.motion)
+    assert dash.clock.max == dash.play.max == round(2000 * np.pi)     # one turn, 2 pi s, in ms
+    full, blits = dash.full_draws, dash.blits
+    frames = dash.frames
+    dash.clock.value = 1700
+    assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
+    k = np.searchsorted(view.t, 1.7, side="right") - 1
+    circle = ctlib.paths.circle((2.0, 1.0), 0.5)
+    for v, elbow in ((view, "down"), (other, "up")):
+        q = ctlib.paths.joint_space(circle, 2.0, 2.0, elbow)(view.t)[0]          # a direct IK run
+        drawn = np.array(v.links.get_data()).T
+        np.testing.assert_allclose(drawn, motion.joint_points(v.arm, q[k])[:, :2], atol=1e-12)
+    assert len(view.trace.get_xdata()) == k + 1
+    np.testing.assert_allclose(np.array(view.target.get_data()).ravel(), circle(view.t[k])[0], atol=1e-12)
+    assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(1.7)] * 2
+
+
+@needs_ipympl
+def test_circle_dashboard_keeps_the_time_when_the_circle_changes(circle_dash):
+    dash = circle_dash
+    view, _ = _circle_views(dash.motion)
+    dash.clock.value = 2500
+    dash.refresh(radius=1.0, elbow="up")
+    assert dash.motion.time == pytest.approx(2.5) and dash.clock.value == 2500
+    k = np.searchsorted(view.t, 2.5, side="right") - 1
+    q = ctlib.paths.joint_space(ctlib.paths.circle((2.0, 1.0), 1.0), 2.0, 2.0, "up")(view.t[k])[0]
+    np.testing.assert_allclose(np.array(view.links.get_data()).T, motion.joint_points(view.arm, q)[:, :2],
+                               atol=1e-12)
+    dash.refresh(x_c=3.8, y_c=0.0)                          # out of reach: no arm, the clock stays
+    assert dash.error is None and dash.clock.max == round(2000 * np.pi) and dash.clock.value == 2500
 
 
 def mean_cubic_accelerations(times, q, qd):
