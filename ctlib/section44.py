@@ -23,6 +23,7 @@ from .controllers import Controller
 from .course import figures
 from .course.checks import Checklist, close, not_done, register
 from .course.dashboards import Dashboard
+from .course.motion import ArmView, Motion, TimeMarker, joint_points
 from .course.setups import example, planar_arm, sinusoid_441
 from .simulate import simulate
 
@@ -279,58 +280,135 @@ J_CLASSICAL = 3.0 + 2.0 * math.cos(0.1)
 E_FLOOR = 1e-8
 
 
+#: The two compared controllers' colours (arm, error and torque lines).
+HEAD_TO_HEAD_COLORS = ("tab:blue", "tab:red")
+#: The arm panel's limits (m): the reach a1 + a2 = 2 m, stretched along x and sagging below, as in Example 4.4-1.
+ARM_XLIM, ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
+
+
+def _legend(ax, outside, **kw):
+    """(Re)make ``ax``'s legend only when its labels changed (a new legend costs a full drawing)."""
+    handles, labels = ax.get_legend_handles_labels()
+    old = ax.get_legend()
+    if old is not None and [t.get_text() for t in old.get_texts()] == labels:
+        return
+    if old is not None:
+        old.remove()
+    if labels:
+        where = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0)) if outside else dict(loc="lower left")
+        ax.legend(handles, labels, fontsize=8, **where, **kw)
+
+
 def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
-    """The laws of Table 4.4.1 side by side on Example 4.4-1, as a Dashboard.
+    """The laws of Table 4.4.1 two at a time on Example 4.4-1, as a Dashboard that plays the arms.
 
     ``laws`` maps a label to ``(law, n_state)``, a law of the notebook taking ``p = [k_p, k_v, k_i]``
-    and the size of its state.  Controls: the law, omega_n (critical damping), k_i, a payload (kg
-    added to m2, unknown to the laws), the friction of Problem 4.4-6, a disturbance (N m per joint),
-    a torque limit (200: none).  Top |e_i| (log); bottom the torques, scaled to t >= ``after`` s.
+    and the size of its state.  Controls: the law and the law it is compared with (or "none"),
+    omega_n (critical damping), k_i, a payload (kg added to m2, unknown to the laws), the friction
+    of Problem 4.4-6, a disturbance (N m per joint), a torque limit (200: none).  Left |e_i| (log,
+    top) and the torques (bottom, scaled to t >= ``after`` s), joint 1 solid and joint 2 dashed, in
+    each law's colour; right the two arms overlaid at time t (the play button and t (ms)), each
+    with its hand's trace, and the desired hand position; time markers on both time plots.
     """
-    fig, (ax_e, ax_t) = figures.new_figure(2, 1, width=9.0, height_per_row=2.8)
-    e_lines = [ax_e.semilogy([], [], lw=1.1, label=f"joint {i + 1}")[0] for i in range(2)]
-    t_lines = [ax_t.plot([], [], lw=1.1, label=f"joint {i + 1}")[0] for i in range(2)]
-    limit_lines = [ax_t.axhline(s * NO_LIMIT, color="0.5", ls="--", lw=0.8, visible=False) for s in (1, -1)]
-    figures.style(ax_e, ylabel="|tracking error| (rad)", legend="outside")
-    figures.style(ax_t, "time t (s)", "torque (N m)", legend=None)
+    import ipywidgets as widgets
+    from matplotlib.figure import Figure
 
-    def update(controller=next(iter(laws)), omega_n=10.0, ki=500.0, payload=0.0, friction=False,
-               disturbance=0.0, torque_limit=NO_LIMIT):
-        law, n_state = laws[controller]
+    fig = Figure(figsize=(12.0, 5.6), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.75, 1.0])
+    ax_e = fig.add_subplot(grid[0, 0])
+    ax_t = fig.add_subplot(grid[1, 0], sharex=ax_e)
+    ax_arm = fig.add_subplot(grid[:, 1])
+    names = list(laws)
+    e_lines, t_lines = [], []
+    for color in HEAD_TO_HEAD_COLORS:
+        e_lines.append([ax_e.semilogy([], [], ls, color=color, lw=1.1)[0] for ls in ("-", "--")])
+        t_lines.append([ax_t.plot([], [], ls, color=color, lw=1.1)[0] for ls in ("-", "--")])
+    limit_lines = [ax_t.axhline(s * NO_LIMIT, color="0.5", ls="--", lw=0.8, visible=False) for s in (1, -1)]
+    figures.style(ax_e, ylabel="|tracking error| (rad)", legend=None)
+    figures.style(ax_t, "time t (s)", "torque (N m)", legend=None)
+    model = planar_arm()
+    views = [ArmView(ax_arm, model, color=color) for color in HEAD_TO_HEAD_COLORS]
+    ax_arm.set(xlim=ARM_XLIM, ylim=ARM_YLIM, aspect="equal")
+    figures.style(ax_arm, "x (m)", "y (m)", "the arms at time t (x: desired hand position)", legend=None)
+    motion = Motion(views[::-1], TimeMarker([ax_e, ax_t]))         # the first law's arm drawn last, on top
+
+    def run(name, omega_n, ki, payload, friction, disturbance, torque_limit):
+        law, n_state = laws[name]
         f = 0.1 if friction else 0.0
-        plant = planar_arm().with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
+        plant = model.with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
         kp, kv = controllers.critical_gains(omega_n)
         limited = torque_limit < NO_LIMIT
         res = simulate(plant, Controller(law, [kp, kv, ki], state=n_state), sinusoid_441(), t_final,
                        dt=dt, tau_d=[disturbance] * 2 if disturbance else None,
                        tau_max=torque_limit if limited else None)
-        mag = np.maximum(np.abs(res.e), E_FLOOR)
+        notes = []
+        if name == "PID CT" and ki >= kp * kv:
+            notes.append(f"unstable: k_i = {ki:g} >= k_p k_v = {kp * kv:g} (Routh, 4.4.42)")
+        if name == "classical PID" and ki >= kp * kv / J_CLASSICAL:
+            notes.append(f"unstable by Routh (4.4.62) with J = M_11 = {J_CLASSICAL:.3g} kg m^2: "
+                         f"k_i = {ki:g} >= k_v k_p / J = {kp * kv / J_CLASSICAL:.4g}")
+        if res.ok:
+            return res, notes, notes
+        return res, notes + [res.status], notes + [res.status.split(":")[0]]      # "diverged at t = ..."
+
+    def draw(k, name, res):
+        """Law ``k``'s (0: the first, 1: the compared one) lines and arm; ``res`` None: none."""
         for i in range(2):
-            e_lines[i].set_data(res.t, mag[:, i])
-            t_lines[i].set_data(res.t, res.tau[:, i])
-        figures.fit_limits(ax_e, [0.0, t_final], [mag], log=True)
+            if res is None:
+                e_lines[k][i].set_data([], [])
+                t_lines[k][i].set_data([], [])
+            else:
+                e_lines[k][i].set_data(res.t, np.maximum(np.abs(res.e[:, i]), E_FLOOR))
+                t_lines[k][i].set_data(res.t, res.tau[:, i])
+            e_lines[k][i].set_label("_" if res is None else f"{name}: joint {i + 1}")
+        views[k].links.set_label("_" if res is None else name)
+        if res is None:
+            views[k].follow(views[0].t, np.full((len(views[0].t), 2), np.nan))
+        else:
+            desired = joint_points(model, res.q_desired)[:, -1, :2] if k == 0 else None
+            views[k].follow(res.t, res.q, desired=desired)
+
+    first, second = names[0], "PD-gravity" if "PD-gravity" in laws else names[-1]
+
+    def update(controller=first, compare_with=second, omega_n=10.0, ki=500.0, payload=0.0, friction=False,
+               disturbance=0.0, torque_limit=NO_LIMIT):
+        plant = dict(omega_n=omega_n, ki=ki, payload=payload, friction=friction, disturbance=disturbance,
+                     torque_limit=torque_limit)
+        res, notes, short = run(controller, **plant)
+        other, other_notes, other_short = run(compare_with, **plant) if compare_with != "none" else (None, [], [])
+        draw(0, controller, res)
+        draw(1, compare_with, other)
+        _legend(ax_e, outside=True)
+        _legend(ax_arm, outside=False)
+        shown = [r for r in (res, other) if r is not None]
+        figures.fit_limits(ax_e, [0.0, t_final], [np.maximum(np.abs(r.e), E_FLOOR) for r in shown], log=True)
+        limited = torque_limit < NO_LIMIT
         for s, line in zip((1, -1), limit_lines):
             line.set_visible(limited)
             line.set_ydata([s * torque_limit] * 2)
-        late = res.tau[res.t >= min(after, res.t[-1])]
-        figures.fit_limits(ax_t, [0.0, t_final], [late, [torque_limit, -torque_limit] if limited else []], pad=0.12)
-        notes = []
-        if controller == "PID CT" and ki >= kp * kv:
-            notes.append(f"unstable: k_i = {ki:g} >= k_p k_v = {kp * kv:g} (Routh, 4.4.42)")
-        if controller == "classical PID" and ki >= kp * kv / J_CLASSICAL:
-            notes.append(f"unstable by Routh (4.4.62) with J = M_11 = {J_CLASSICAL:.3g} kg m^2: "
-                         f"k_i = {ki:g} >= k_v k_p / J = {kp * kv / J_CLASSICAL:.4g}")
-        notes += [] if res.ok else [res.status]
-        head = f"{controller}, omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})" + (
-            f", k_i = {ki:g}" if "PID" in controller else "")
-        short = notes if res.ok else notes[:-1] + [res.status.split(":")[0]]      # "diverged at t = ..."
-        ax_e.set_title("; ".join(short) or head, fontsize=9, color="tab:red" if notes else "black")
-        later = min(2.0, res.t[-1])
-        return (f"{head}: max |e| = {res.max_error():.3g} rad, max |e| (t >= 2 s) = {res.max_error(later):.3g} "
-                f"rad, RMS e (t >= 2 s) = {res.rms_error(later):.3g} rad, peak |tau| = {res.peak_torque():.3g} "
-                f"N m (torque axis drawn from t = {after:g} s)" + "".join(f"\n⚠ {n}" for n in notes))
+        late = [r.tau[r.t >= min(after, r.t[-1])] for r in shown]
+        figures.fit_limits(ax_t, [0.0, t_final], late + ([[torque_limit, -torque_limit]] if limited else []), pad=0.12)
+        kp, kv = controllers.critical_gains(omega_n)
+        gains = f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})"
+        flagged = [f"{name}: {n}" for name, ns in ((controller, notes), (compare_with, other_notes)) for n in ns]
+        brief = [f"{name}: {n}" for name, ns in ((controller, short), (compare_with, other_short)) for n in ns]
+        title = controller + (f" vs {compare_with}" if other is not None else "") + f", {gains}"
+        ax_e.set_title("; ".join(brief) or title, fontsize=9, color="tab:red" if flagged else "black")
 
-    return Dashboard(update, fig, controller=list(laws),
+        def numbers(name, r):
+            later = min(2.0, r.t[-1])
+            return (f"{name}: max |e| = {r.max_error():.3g} rad, max |e| (t >= 2 s) = {r.max_error(later):.3g} "
+                    f"rad, RMS e (t >= 2 s) = {r.rms_error(later):.3g} rad, peak |tau| = {r.peak_torque():.3g} N m")
+
+        head = f"{controller}, {gains}" + (f", k_i = {ki:g}" if "PID" in controller else "")
+        text = f"{head}: {numbers(controller, res).split(': ', 1)[1]}"
+        if other is not None:
+            text += f"\ncompared with {numbers(compare_with, other)}"
+        return (text + f" (torque axis drawn from t = {after:g} s)" + "".join(f"\n⚠ {n}" for n in flagged))
+
+    compare = widgets.Dropdown(options=[*names, "none"], value=second, description="compare with",
+                               style={"description_width": "initial"})
+    return Dashboard(update, fig, motion=motion, controller=names, compare_with=compare,
                      omega_n=(10.0, 2.0, 60.0, 1.0), ki=(500.0, 0.0, 5000.0, 50.0),
                      payload=(0.0, 0.0, 3.0, 0.1), friction=False,
                      disturbance=(0.0, 0.0, 5.0, 0.1), torque_limit=(NO_LIMIT, 5.0, NO_LIMIT, 5.0))

@@ -20,7 +20,7 @@ import ctlib  # noqa: E402
 from ctlib import controllers as ctl  # noqa: E402
 from ctlib import section44 as s44  # noqa: E402
 from ctlib.controllers import Controller  # noqa: E402
-from ctlib.course import setups  # noqa: E402
+from ctlib.course import dashboards, motion, setups  # noqa: E402
 
 ARM = setups.example("4.4-1").arm
 inverse_dynamics, G_of = ARM.jit.inverse_dynamics, ARM.jit.G
@@ -369,7 +369,7 @@ def test_head_to_head_every_controller_and_slider(arm, ref):
     for move in moves:
         dash.refresh(**move)
         assert dash.error is None, dash.text
-        values = {k: v for k, v in dash.values.items() if k != "controller"}
+        values = {k: v for k, v in dash.values.items() if k not in ("controller", "compare_with")}
         _check_plotted(dash, head_to_head_direct(arm, ref, dash.values["controller"], **values))
         dash.refresh(omega_n=10.0, ki=500.0, payload=0.0, friction=False, disturbance=0.0,
                      torque_limit=s44.NO_LIMIT)
@@ -385,7 +385,9 @@ def test_head_to_head_flags_and_limits():
     dash.refresh(controller="classical PID", ki=1000.0, omega_n=50.0, torque_limit=35.0)
     _, tau = dash.fig.axes[1].get_lines()[0].get_data()
     assert np.abs(tau).max() == pytest.approx(35.0)
-    assert any(line.get_visible() for line in dash.fig.axes[1].get_lines()[2:])
+    limits = [line for line in dash.fig.axes[1].get_lines() if line.get_linestyle() == "--" and line.get_color() == "0.5"]
+    assert len(limits) == 2 and all(line.get_visible() for line in limits)
+    assert sorted(line.get_ydata()[0] for line in limits) == [-35.0, 35.0]
     text = dash.refresh(controller="PID CT", omega_n=2.0, ki=5000.0, torque_limit=200.0)
     assert "diverged at t =" in text and dash.error is None
 
@@ -398,6 +400,70 @@ def test_head_to_head_standard_case_timing():
         start = time.perf_counter()
         dash.update(controller=name)
         print(f"  {name}: {1e3 * (time.perf_counter() - start):.1f} ms")
+
+
+def _arm_view(dash, name):
+    """The arm view of the law ``name`` (by its legend label)."""
+    view, = [v for v in dash.motion.views if v.links.get_label() == name]
+    return view
+
+
+def test_head_to_head_compares_two_laws(arm, ref):
+    dash = s44.head_to_head_dashboard(NB_LAWS)
+    assert dash.values["compare_with"] == "PD-gravity" and "compared with PD-gravity" in dash.text
+    ax_e, ax_t = dash.fig.axes[:2]
+    for move in ({}, dict(compare_with="classical PD", payload=1.0), dict(controller="PID CT", compare_with="PD CT")):
+        dash.refresh(**move)
+        values = {k: v for k, v in dash.values.items() if k not in ("controller", "compare_with")}
+        direct = head_to_head_direct(arm, ref, dash.values["compare_with"], **values)
+        for i in range(2):                                       # the compared law's lines: 2 and 3
+            assert np.allclose(ax_e.get_lines()[2 + i].get_ydata(), np.maximum(np.abs(direct.e[:, i]), s44.E_FLOOR),
+                               rtol=1e-7, atol=1e-12)
+            assert np.allclose(ax_t.get_lines()[2 + i].get_ydata(), direct.tau[:, i], rtol=1e-7, atol=1e-9)
+        labels = [t.get_text() for t in dash.fig.axes[2].get_legend().get_texts()]
+        assert labels == [dash.values["controller"], dash.values["compare_with"]]      # the arms' legend
+    dash.refresh(compare_with="none", payload=0.0)
+    assert "compared with" not in dash.text and len(ax_e.get_lines()[2].get_xdata()) == 0
+    assert [t.get_text() for t in dash.fig.axes[2].get_legend().get_texts()] == ["PID CT"]
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_head_to_head_plays_both_arms_as_a_direct_run(arm, ref):
+    dash = s44.head_to_head_dashboard(NB_LAWS)
+    dash.widget()
+    assert dash.motion is not None and len(dash.motion.views) == 2 and dash.clock.max == 10000
+    full, blits, frames = dash.full_draws, dash.blits, dash.frames
+    dash.clock.value = 2500
+    assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
+    for name in ("PD CT", "PD-gravity"):
+        direct = head_to_head_direct(arm, ref, name)
+        k = np.searchsorted(direct.t, 2.5, side="right") - 1
+        view = _arm_view(dash, name)
+        assert np.allclose(np.array(view.links.get_data()).T, motion.joint_points(arm, direct.q[k])[:, :2],
+                           atol=1e-9)
+        assert np.allclose(np.array(view.trace.get_data()).T, motion.joint_points(arm, direct.q[: k + 1])[:, -1, :2],
+                           atol=1e-9)
+    x, y = _arm_view(dash, "PD CT").target.get_data()
+    assert np.allclose([x[0], y[0]], np.asarray(arm.fk(ref(direct.t[k])[0]))[:2], atol=1e-9)   # the desired hand
+    assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(2.5)] * 2
+    assert all(line.axes in dash.fig.axes[:2] for line in dash.motion.marker.lines)
+    sag = np.hypot(*(np.array(_arm_view(dash, "PD-gravity").links.get_data())[:, -1]
+                     - np.array(_arm_view(dash, "PD CT").links.get_data())[:, -1]))
+    assert sag > 0.02                                     # the two hands are visibly apart (m)
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_head_to_head_gain_change_keeps_the_time(arm, ref):
+    dash = s44.head_to_head_dashboard(NB_LAWS)
+    dash.widget()
+    dash.clock.value = 4000
+    dash.refresh(omega_n=25.0)
+    assert dash.motion.time == pytest.approx(4.0) and dash.clock.value == 4000
+    direct = head_to_head_direct(arm, ref, "PD-gravity", omega_n=25.0)
+    k = np.searchsorted(direct.t, 4.0, side="right") - 1
+    assert np.allclose(np.array(_arm_view(dash, "PD-gravity").links.get_data()).T,
+                       motion.joint_points(arm, direct.q[k])[:, :2], atol=1e-9)
+    assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(4.0)] * 2
 
 
 # ---------------------------------------------------------------------------
