@@ -6,9 +6,9 @@ cells; Example 4.4-1's arm and path are ``ctlib.course.setups.example("4.4-1")``
 Here: the polar arm of Problem 4.4-13 (:func:`polar_arm_model`), the plants
 of Problems 4.4-8..12 (DC motors: :class:`Motor`, :func:`simulate_motor_arm`;
 flexible shafts: :class:`Shaft`, :func:`flexible_joint_poles`,
-:func:`simulate_flexible_arm`), :func:`figure_runs`, the two dashboards
-(:func:`routh_dashboard`, :func:`head_to_head_dashboard`) that run the
-notebook's laws, and the checks ``check_4_4_1`` ... ``check_4_4_13``.
+:func:`simulate_flexible_arm`), :func:`figure_runs`, the three dashboards
+(:func:`routh_dashboard`, :func:`head_to_head_dashboard`, :func:`puma_dashboard`)
+that run the notebook's laws, and the checks ``check_4_4_1`` ... ``check_4_4_13``.
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from .course.setups import example, planar_arm, sinusoid_441
 from .simulate import simulate
 
 __all__ = ["polar_arm_model", "Motor", "simulate_motor_arm", "Shaft", "flexible_joint_poles", "simulate_flexible_arm",
-           "figure_runs", "routh_dashboard", "head_to_head_dashboard", "NO_LIMIT", "J_CLASSICAL", "E_FLOOR",
+           "figure_runs", "routh_dashboard", "head_to_head_dashboard", "puma_dashboard", "NO_LIMIT", "J_CLASSICAL", "E_FLOOR",
            *(f"check_4_4_{k}" for k in range(1, 14))]
 
 
@@ -281,9 +281,9 @@ E_FLOOR = 1e-8
 
 
 #: The two compared controllers' colours (arm, error and torque lines).
-HEAD_TO_HEAD_COLORS = ("tab:blue", "tab:red")
+_COLORS = ("tab:blue", "tab:red")
 #: The arm panel's limits (m): the reach a1 + a2 = 2 m, stretched along x and sagging below, as in Example 4.4-1.
-ARM_XLIM, ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
+_ARM_XLIM, _ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
 
 
 def _legend(ax, outside, **kw):
@@ -320,15 +320,15 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
     ax_arm = fig.add_subplot(grid[:, 1])
     names = list(laws)
     e_lines, t_lines = [], []
-    for color in HEAD_TO_HEAD_COLORS:
+    for color in _COLORS:
         e_lines.append([ax_e.semilogy([], [], ls, color=color, lw=1.1)[0] for ls in ("-", "--")])
         t_lines.append([ax_t.plot([], [], ls, color=color, lw=1.1)[0] for ls in ("-", "--")])
     limit_lines = [ax_t.axhline(s * NO_LIMIT, color="0.5", ls="--", lw=0.8, visible=False) for s in (1, -1)]
     figures.style(ax_e, ylabel="|tracking error| (rad)", legend=None)
     figures.style(ax_t, "time t (s)", "torque (N m)", legend=None)
     model = planar_arm()
-    views = [ArmView(ax_arm, model, color=color) for color in HEAD_TO_HEAD_COLORS]
-    ax_arm.set(xlim=ARM_XLIM, ylim=ARM_YLIM, aspect="equal")
+    views = [ArmView(ax_arm, model, color=color) for color in _COLORS]
+    ax_arm.set(xlim=_ARM_XLIM, ylim=_ARM_YLIM, aspect="equal")
     figures.style(ax_arm, "x (m)", "y (m)", "the arms at time t (x: desired hand position)", legend=None)
     motion = Motion(views[::-1], TimeMarker([ax_e, ax_t]))         # the first law's arm drawn last, on top
 
@@ -412,6 +412,70 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
                      omega_n=(10.0, 2.0, 60.0, 1.0), ki=(500.0, 0.0, 5000.0, 50.0),
                      payload=(0.0, 0.0, 3.0, 0.1), friction=False,
                      disturbance=(0.0, 0.0, 5.0, 0.1), torque_limit=(NO_LIMIT, 5.0, NO_LIMIT, 5.0))
+
+
+#: The PUMA panel's limits (m) on each axis: the reach (a2 + d4 = 0.86 m) about the shoulder.
+_PUMA_REACH = 0.9
+
+
+def puma_dashboard(law):
+    """Joint-space computed torque on the PUMA 560 in 3-D, as a Dashboard that plays the arm.
+
+    ``law(t, q, qd, q_d, qd_d, qdd_d, p)`` is the notebook's law with ``p = [k_p, k_v]``; the arm,
+    path and start are ``setups.example("4.4-PUMA")``.  Controls: omega_n (critical damping) and
+    the start error (rad, each of joints 1-3 behind the path).  Left the arm at time t (drag it to
+    turn the view), its hand's trace and the desired hand position; right the errors and torques of
+    joints 1-3 (the wrist joints 4-6 stay on their path), with time markers.
+    """
+    from matplotlib.figure import Figure
+
+    ex = example("4.4-PUMA")
+    arm = ex.arm
+    fig = Figure(figsize=(11.0, 5.4), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.25])
+    ax_arm = fig.add_subplot(grid[:, 0], projection="3d")
+    ax_e = fig.add_subplot(grid[0, 1])
+    ax_t = fig.add_subplot(grid[1, 1], sharex=ax_e)
+    ax_arm.plot([0.0, 0.0], [0.0, 0.0], [-_PUMA_REACH, 0.0], color="0.75", lw=6)   # the pedestal (not modelled)
+    view = ArmView(ax_arm, arm, color="tab:blue", label="PUMA 560 (x: desired hand position)")
+    ax_arm.set(xlim=(-_PUMA_REACH, _PUMA_REACH), ylim=(-_PUMA_REACH, _PUMA_REACH), zlim=(-_PUMA_REACH, _PUMA_REACH),
+               xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
+    ticks = [-0.8, -0.4, 0.0, 0.4, 0.8]
+    ax_arm.set(xticks=ticks, yticks=ticks, zticks=ticks)
+    ax_arm.set_box_aspect((1.0, 1.0, 1.0))
+    ax_arm.view_init(elev=25.0, azim=-60.0)
+    ax_arm.legend(loc="upper left", fontsize=8)
+    e_lines = [ax_e.plot([], [], ls, lw=lw, label=f"joint {i + 1}")[0]      # styles that show lines on top
+               for i, (ls, lw) in enumerate((("-", 3.0), ("--", 1.8), (":", 1.5)))]      # of each other
+    t_lines = [ax_t.plot([], [], lw=1.1, label=f"joint {i + 1}")[0] for i in range(3)]
+    figures.style(ax_e, ylabel="tracking error (rad)", legend="outside")
+    figures.style(ax_t, "time t (s)", "torque (N m)", legend=None)
+    motion = Motion([view], TimeMarker([ax_e, ax_t]))
+    q_start = ex.reference(0.0)[0]
+    kp0, kv0 = ex.gains
+    hand_d = [np.zeros((0, 3))]          # the desired hand positions: the path is fixed, so computed once
+
+    def update(omega_n=math.sqrt(kp0), start_error=ex.extra["start_error"]):
+        kp, kv = controllers.critical_gains(omega_n)
+        x0 = np.r_[q_start - start_error * (np.arange(arm.n) < 3), np.zeros(arm.n)]
+        res = simulate(arm, law, ex.reference, ex.t_final, dt=ex.dt, params=[kp, kv], x0=x0)
+        if len(hand_d[0]) < len(res.t):
+            hand_d[0] = joint_points(arm, res.q_desired)[:, -1]
+        for i in range(3):
+            e_lines[i].set_data(res.t, res.e[:, i])
+            t_lines[i].set_data(res.t, res.tau[:, i])
+        figures.fit_limits(ax_e, [0.0, ex.t_final], [res.e[:, :3]])
+        figures.fit_limits(ax_t, [0.0, ex.t_final], [res.tau[:, :3]], pad=0.12)
+        view.follow(res.t, res.q, desired=hand_d[0][: len(res.t)])
+        ax_e.set_title(f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})" + ("" if res.ok else
+                       f"; {res.status.split(':')[0]}"), fontsize=9, color="black" if res.ok else "tab:red")
+        later = min(1.0, res.t[-1])
+        return (f"omega_n = {omega_n:g} rad/s: max |e| (joints 1-3) = {np.abs(res.e[:, :3]).max():.3g} rad, for t >= 1 s "
+                f"{res.max_error(later):.3g} rad; wrist joints 4-6 max |e| = {np.abs(res.e[:, 3:]).max():.2g} rad; "
+                f"peak |tau| = {res.peak_torque():.3g} N m" + ("" if res.ok else f"\n⚠ {res.status}"))
+
+    return Dashboard(update, fig, motion=motion, omega_n=(math.sqrt(kp0), 2.0, 50.0, 1.0),
+                     start_error=(ex.extra["start_error"], 0.0, 0.5, 0.01))
 
 
 # ----------------------------------- Exercise checks (contract: ctlib.course.checks)

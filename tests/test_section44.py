@@ -466,6 +466,83 @@ def test_head_to_head_gain_change_keeps_the_time(arm, ref):
     assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(4.0)] * 2
 
 
+@pytest.fixture(scope="module")
+def puma_setup():
+    return setups.example("4.4-PUMA")
+
+
+@pytest.fixture(scope="module")
+def puma_law(puma_setup):
+    """The notebook's PUMA law (same code)."""
+    M_puma, N_puma = puma_setup.arm.jit.M, puma_setup.arm.jit.N
+
+    def puma_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
+        kp, kv = p[0], p[1]
+        return M_puma(q) @ (qdd_d + kv * (qd_d - qd) + kp * (q_d - q)) + N_puma(q, qd)
+
+    return puma_computed_torque
+
+
+def puma_direct(ex, omega_n=10.0, start_error=0.1):
+    """ctlib's built-in computed torque on the PUMA set-up (independent of the notebook's law)."""
+    kp, kv = omega_n**2, 2 * omega_n
+    x0 = np.r_[ex.reference(0.0)[0] - start_error * (np.arange(6) < 3), np.zeros(6)]
+    return ctlib.simulate(ex.arm, ctl.computed_torque(ex.arm, kp, kv), ex.reference, ex.t_final, dt=ex.dt, x0=x0)
+
+
+def test_puma_setup_is_a_rest_to_rest_quintic(puma_setup):
+    ex = puma_setup
+    assert ex.arm.n == 6 and ex.t_final == 4.0
+    for t, q in ((0.0, np.zeros(6)), (2.0, ex.extra["via"]), (4.0, np.zeros(6))):
+        q_d, qd_d, qdd_d = ex.reference(t)
+        assert np.allclose(q_d, q) and np.allclose(qd_d, 0.0) and np.allclose(qdd_d, 0.0)
+    assert np.allclose(ex.x0, np.r_[-0.1, -0.1, -0.1, np.zeros(9)])
+    assert np.allclose(ex.extra["via"][3:], 0.0)                     # the wrist is held at 0
+
+
+def test_puma_dashboard_plots_a_direct_run(puma_setup, puma_law):
+    dash = s44.puma_dashboard(puma_law)
+    assert dash.error is None, dash.text
+    ax_arm, ax_e, ax_t = dash.fig.axes
+    assert hasattr(ax_arm, "zaxis") and ax_arm.get_xlim() == ax_arm.get_ylim() == ax_arm.get_zlim() == (-0.9, 0.9)
+    assert (ax_arm.get_xlabel(), ax_arm.get_ylabel(), ax_arm.get_zlabel()) == ("x (m)", "y (m)", "z (m)")
+    for move in ({}, dict(omega_n=25.0), dict(start_error=0.3), dict(omega_n=3.0)):
+        dash.refresh(**move)
+        assert dash.error is None, dash.text
+        direct = puma_direct(puma_setup, **dash.values)
+        for i in range(3):
+            assert np.allclose(ax_e.get_lines()[i].get_ydata(), direct.e[:, i], atol=1e-9), (move, i)
+            assert np.allclose(ax_t.get_lines()[i].get_ydata(), direct.tau[:, i], rtol=1e-7, atol=1e-7), (move, i)
+        view, = dash.motion.views
+        assert np.allclose(view.points, motion.joint_points(puma_setup.arm, direct.q), atol=1e-9)
+        assert np.allclose(view.desired, motion.joint_points(puma_setup.arm, direct.q_desired)[:, -1], atol=1e-12)
+    print(f"PUMA dashboard: {1e3 * np.median(dash.times[1:]):.1f} ms per update")
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_puma_dashboard_plays_the_arm_in_3d(puma_setup, puma_law):
+    dash = s44.puma_dashboard(puma_law)
+    dash.widget()
+    assert dash.clock.max == 4000
+    full, blits, frames = dash.full_draws, dash.blits, dash.frames
+    dash.clock.value = 1300
+    assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
+    direct = puma_direct(puma_setup)
+    k = np.searchsorted(direct.t, 1.3, side="right") - 1
+    view, = dash.motion.views
+    drawn = np.array(view.links.get_data_3d()).T
+    assert np.allclose(drawn, motion.joint_points(puma_setup.arm, direct.q[k]), atol=1e-9)
+    hand_d = np.asarray(puma_setup.arm.fk(puma_setup.reference(direct.t[k])[0]))[:3, 3]
+    assert np.allclose(np.array(view.target.get_data_3d()).ravel(), hand_d, atol=1e-9)
+    assert len(view.trace.get_data_3d()[0]) == k + 1
+    assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(1.3)] * 2
+    dash.refresh(omega_n=4.0)                                         # a gain change keeps the time
+    assert dash.motion.time == pytest.approx(1.3) and dash.clock.value == 1300
+    slow = puma_direct(puma_setup, omega_n=4.0)
+    assert np.allclose(np.array(view.links.get_data_3d()).T, motion.joint_points(puma_setup.arm, slow.q[k]),
+                       atol=1e-9)
+
+
 # ---------------------------------------------------------------------------
 # Exercise checks
 # ---------------------------------------------------------------------------

@@ -85,7 +85,22 @@ def _example_442():
                  t_final=10.0, dt=1e-3, extra={"tau_d": (1.0, 1.0)})
 
 
-EXAMPLES_44 = {"4.4-1": _example_441, "4.4-2": _example_442}
+def _puma_44():
+    """Joint-space computed torque (4.4.14) on the PUMA 560 (our example; the book has none): a
+    rest-to-rest quintic of the first three joints to ``extra["via"]`` (rad) at 2 s and back at 4 s,
+    the wrist held at 0; the arm starts at rest ``extra["start_error"]`` rad behind the path on
+    joints 1-3.  RK4 with dt = 5 ms (the error then follows (4.4.15) to 1e-8 rad up to omega_n = 50)."""
+    arm = arms.puma560()
+    via = np.array([1.2, 0.6, -0.9, 0.0, 0.0, 0.0])
+    q = np.stack([np.zeros(6), via, np.zeros(6)])
+    reference = paths.quintic([0.0, 2.0, 4.0], q, np.zeros_like(q), np.zeros_like(q))
+    start_error = 0.1
+    x0 = np.r_[q[0] - start_error * (np.arange(6) < 3), np.zeros(6)]
+    return Setup(arm=arm, reference=reference, x0=x0, gains=(100.0, 20.0), t_final=4.0, dt=5e-3,
+                 extra={"via": via, "start_error": start_error})
+
+
+EXAMPLES_44 = {"4.4-1": _example_441, "4.4-2": _example_442, "4.4-PUMA": _puma_44}
 
 # ===================================================================== 4.5
 def _example_451():
