@@ -418,14 +418,15 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
 _PUMA_REACH = 0.9
 
 
-def puma_dashboard(law):
+def puma_dashboard(law, after=0.5):
     """Joint-space computed torque on the PUMA 560 in 3-D, as a Dashboard that plays the arm.
 
     ``law(t, q, qd, q_d, qd_d, qdd_d, p)`` is the notebook's law with ``p = [k_p, k_v]``; the arm,
     path and start are ``setups.example("4.4-PUMA")``.  Controls: omega_n (critical damping) and
     the start error (rad, each of joints 1-3 behind the path).  Left the arm at time t (drag it to
     turn the view), its hand's trace and the desired hand position; right the errors and torques of
-    joints 1-3 (the wrist joints 4-6 stay on their path), with time markers.
+    joints 1-3 (the wrist joints 4-6 stay on their path), with time markers; the torque axis is
+    scaled to t >= ``after`` s, so the start-up kick (its peak is in the text) does not flatten the rest.
     """
     from matplotlib.figure import Figure
 
@@ -465,14 +466,15 @@ def puma_dashboard(law):
             e_lines[i].set_data(res.t, res.e[:, i])
             t_lines[i].set_data(res.t, res.tau[:, i])
         figures.fit_limits(ax_e, [0.0, ex.t_final], [res.e[:, :3]])
-        figures.fit_limits(ax_t, [0.0, ex.t_final], [res.tau[:, :3]], pad=0.12)
+        figures.fit_limits(ax_t, [0.0, ex.t_final], [res.tau[res.t >= min(after, res.t[-1]), :3]], pad=0.12)
         view.follow(res.t, res.q, desired=hand_d[0][: len(res.t)])
         ax_e.set_title(f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})" + ("" if res.ok else
                        f"; {res.status.split(':')[0]}"), fontsize=9, color="black" if res.ok else "tab:red")
         later = min(1.0, res.t[-1])
         return (f"omega_n = {omega_n:g} rad/s: max |e| (joints 1-3) = {np.abs(res.e[:, :3]).max():.3g} rad, for t >= 1 s "
                 f"{res.max_error(later):.3g} rad; wrist joints 4-6 max |e| = {np.abs(res.e[:, 3:]).max():.2g} rad; "
-                f"peak |tau| = {res.peak_torque():.3g} N m" + ("" if res.ok else f"\n⚠ {res.status}"))
+                f"peak |tau| = {res.peak_torque():.3g} N m (torque axis drawn from t = {after:g} s)"
+                + ("" if res.ok else f"\n⚠ {res.status}"))
 
     return Dashboard(update, fig, motion=motion, omega_n=(math.sqrt(kp0), 2.0, 50.0, 1.0),
                      start_error=(ex.extra["start_error"], 0.0, 0.5, 0.01))

@@ -513,6 +513,9 @@ def test_puma_dashboard_plots_a_direct_run(puma_setup, puma_law):
         for i in range(3):
             assert np.allclose(ax_e.get_lines()[i].get_ydata(), direct.e[:, i], atol=1e-9), (move, i)
             assert np.allclose(ax_t.get_lines()[i].get_ydata(), direct.tau[:, i], rtol=1e-7, atol=1e-7), (move, i)
+        lo, hi = ax_t.get_ylim()
+        late = direct.tau[direct.t >= 0.5, :3]
+        assert lo <= late.min() and hi >= late.max()                 # every later torque is on the axis
         view, = dash.motion.views
         assert np.allclose(view.points, motion.joint_points(puma_setup.arm, direct.q), atol=1e-9)
         assert np.allclose(view.desired, motion.joint_points(puma_setup.arm, direct.q_desired)[:, -1], atol=1e-12)
