@@ -286,7 +286,7 @@ _COLORS = ("tab:blue", "tab:red")
 _ARM_XLIM, _ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
 
 
-def _legend(ax, outside, **kw):
+def _legend(ax, **kw):
     """(Re)make ``ax``'s legend only when its labels changed (a new legend costs a full drawing)."""
     handles, labels = ax.get_legend_handles_labels()
     old = ax.get_legend()
@@ -295,8 +295,7 @@ def _legend(ax, outside, **kw):
     if old is not None:
         old.remove()
     if labels:
-        where = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0)) if outside else dict(loc="lower left")
-        ax.legend(handles, labels, fontsize=8, **where, **kw)
+        ax.legend(handles, labels, fontsize=8, **kw)
 
 
 def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
@@ -331,6 +330,7 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
     ax_arm.set(xlim=_ARM_XLIM, ylim=_ARM_YLIM, aspect="equal")
     figures.style(ax_arm, "x (m)", "y (m)", "the arms at time t (x: desired hand position)", legend=None)
     motion = Motion(views[::-1], TimeMarker([ax_e, ax_t]))         # the first law's arm drawn last, on top
+    hand_d = [np.zeros((0, 2))]             # the desired hand positions: the same path in every run, so computed once
 
     def run(name, omega_n, ki, payload, friction, disturbance, torque_limit):
         law, n_state = laws[name]
@@ -365,8 +365,9 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         if res is None:
             views[k].follow(views[0].t, np.full((len(views[0].t), 2), np.nan))
         else:
-            desired = joint_points(model, res.q_desired)[:, -1, :2] if k == 0 else None
-            views[k].follow(res.t, res.q, desired=desired)
+            if k == 0 and len(hand_d[0]) < len(res.t):
+                hand_d[0] = joint_points(model, res.q_desired)[:, -1, :2]
+            views[k].follow(res.t, res.q, desired=hand_d[0][: len(res.t)] if k == 0 else None)
 
     first, second = names[0], "PD-gravity" if "PD-gravity" in laws else names[-1]
 
@@ -378,8 +379,8 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         other, other_notes, other_short = run(compare_with, **plant) if compare_with != "none" else (None, [], [])
         draw(0, controller, res)
         draw(1, compare_with, other)
-        _legend(ax_e, outside=True)
-        _legend(ax_arm, outside=False)
+        _legend(ax_e, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        _legend(ax_arm, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2)     # outside: not redrawn by frames
         shown = [r for r in (res, other) if r is not None]
         figures.fit_limits(ax_e, [0.0, t_final], [np.maximum(np.abs(r.e), E_FLOOR) for r in shown], log=True)
         limited = torque_limit < NO_LIMIT
