@@ -282,6 +282,8 @@ E_FLOOR = 1e-8
 
 #: The two compared controllers' colours (arm, error and torque lines).
 _COLORS = ("tab:blue", "tab:red")
+#: The arms are drawn every 4th sample (4 ms, a frame's step at 1/10 speed): a quarter of the joint points.
+_ARM_STEP = 4
 #: The arm panel's limits (m): the reach a1 + a2 = 2 m, stretched along x and sagging below, as in Example 4.4-1.
 _ARM_XLIM, _ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
 
@@ -365,9 +367,10 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         if res is None:
             views[k].follow(views[0].t, np.full((len(views[0].t), 2), np.nan))
         else:
-            if k == 0 and len(hand_d[0]) < len(res.t):
-                hand_d[0] = joint_points(model, res.q_desired)[:, -1, :2]
-            views[k].follow(res.t, res.q, desired=hand_d[0][: len(res.t)] if k == 0 else None)
+            t, q = res.t[::_ARM_STEP], res.q[::_ARM_STEP]
+            if k == 0 and len(hand_d[0]) < len(t):
+                hand_d[0] = joint_points(model, res.q_desired[::_ARM_STEP])[:, -1, :2]
+            views[k].follow(t, q, desired=hand_d[0][: len(t)] if k == 0 else None)
 
     first, second = names[0], "PD-gravity" if "PD-gravity" in laws else names[-1]
 

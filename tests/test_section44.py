@@ -437,14 +437,15 @@ def test_head_to_head_plays_both_arms_as_a_direct_run(arm, ref):
     assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
     for name in ("PD CT", "PD-gravity"):
         direct = head_to_head_direct(arm, ref, name)
-        k = np.searchsorted(direct.t, 2.5, side="right") - 1
+        t, q = direct.t[::4], direct.q[::4]                         # the arms are drawn every 4th sample (4 ms)
+        k = np.searchsorted(t, 2.5, side="right") - 1
         view = _arm_view(dash, name)
-        assert np.allclose(np.array(view.links.get_data()).T, motion.joint_points(arm, direct.q[k])[:, :2],
-                           atol=1e-9)
-        assert np.allclose(np.array(view.trace.get_data()).T, motion.joint_points(arm, direct.q[: k + 1])[:, -1, :2],
+        assert np.allclose(view.t, t)
+        assert np.allclose(np.array(view.links.get_data()).T, motion.joint_points(arm, q[k])[:, :2], atol=1e-9)
+        assert np.allclose(np.array(view.trace.get_data()).T, motion.joint_points(arm, q[: k + 1])[:, -1, :2],
                            atol=1e-9)
     x, y = _arm_view(dash, "PD CT").target.get_data()
-    assert np.allclose([x[0], y[0]], np.asarray(arm.fk(ref(direct.t[k])[0]))[:2], atol=1e-9)   # the desired hand
+    assert np.allclose([x[0], y[0]], np.asarray(arm.fk(ref(t[k])[0]))[:2], atol=1e-9)   # the desired hand
     assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(2.5)] * 2
     assert all(line.axes in dash.fig.axes[:2] for line in dash.motion.marker.lines)
     sag = np.hypot(*(np.array(_arm_view(dash, "PD-gravity").links.get_data())[:, -1]
@@ -460,9 +461,9 @@ def test_head_to_head_gain_change_keeps_the_time(arm, ref):
     dash.refresh(omega_n=25.0)
     assert dash.motion.time == pytest.approx(4.0) and dash.clock.value == 4000
     direct = head_to_head_direct(arm, ref, "PD-gravity", omega_n=25.0)
-    k = np.searchsorted(direct.t, 4.0, side="right") - 1
+    k = np.searchsorted(direct.t[::4], 4.0, side="right") - 1
     assert np.allclose(np.array(_arm_view(dash, "PD-gravity").links.get_data()).T,
-                       motion.joint_points(arm, direct.q[k])[:, :2], atol=1e-9)
+                       motion.joint_points(arm, direct.q[::4][k])[:, :2], atol=1e-9)
     assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(4.0)] * 2
 
 
