@@ -399,15 +399,15 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         title = controller + (f" vs {compare_with}" if other is not None else "") + f", {gains}"
         ax_e.set_title("; ".join(brief) or title, fontsize=9, color="tab:red" if flagged else "black")
 
-        def numbers(name, r):
+        def numbers(r):
             later = min(2.0, r.t[-1])
-            return (f"{name}: max |e| = {r.max_error():.3g} rad, max |e| (t >= 2 s) = {r.max_error(later):.3g} "
-                    f"rad, RMS e (t >= 2 s) = {r.rms_error(later):.3g} rad, peak |tau| = {r.peak_torque():.3g} N m")
+            return (f"max |e| = {r.max_error():.3g} rad, max |e| (t >= 2 s) = {r.max_error(later):.3g} rad, "
+                    f"RMS e (t >= 2 s) = {r.rms_error(later):.3g} rad, peak |tau| = {r.peak_torque():.3g} N m")
 
         head = f"{controller}, {gains}" + (f", k_i = {ki:g}" if "PID" in controller else "")
-        text = f"{head}: {numbers(controller, res).split(': ', 1)[1]}"
+        text = f"{head}: {numbers(res)}"
         if other is not None:
-            text += f"\ncompared with {numbers(compare_with, other)}"
+            text += f"\ncompared with {compare_with}: {numbers(other)}"
         return (text + f" (torque axis drawn from t = {after:g} s)" + "".join(f"\n⚠ {n}" for n in flagged))
 
     compare = widgets.Dropdown(options=[*names, "none"], value=second, description="compare with",
