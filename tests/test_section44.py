@@ -20,7 +20,7 @@ import ctlib  # noqa: E402
 from ctlib import controllers as ctl  # noqa: E402
 from ctlib import section44 as s44  # noqa: E402
 from ctlib.controllers import Controller  # noqa: E402
-from ctlib.course import setups  # noqa: E402
+from ctlib.course import dashboards, motion, setups  # noqa: E402
 
 ARM = setups.example("4.4-1").arm
 inverse_dynamics, G_of = ARM.jit.inverse_dynamics, ARM.jit.G
@@ -369,7 +369,7 @@ def test_head_to_head_every_controller_and_slider(arm, ref):
     for move in moves:
         dash.refresh(**move)
         assert dash.error is None, dash.text
-        values = {k: v for k, v in dash.values.items() if k != "controller"}
+        values = {k: v for k, v in dash.values.items() if k not in ("controller", "compare_with")}
         _check_plotted(dash, head_to_head_direct(arm, ref, dash.values["controller"], **values))
         dash.refresh(omega_n=10.0, ki=500.0, payload=0.0, friction=False, disturbance=0.0,
                      torque_limit=s44.NO_LIMIT)
@@ -385,7 +385,9 @@ def test_head_to_head_flags_and_limits():
     dash.refresh(controller="classical PID", ki=1000.0, omega_n=50.0, torque_limit=35.0)
     _, tau = dash.fig.axes[1].get_lines()[0].get_data()
     assert np.abs(tau).max() == pytest.approx(35.0)
-    assert any(line.get_visible() for line in dash.fig.axes[1].get_lines()[2:])
+    limits = [line for line in dash.fig.axes[1].get_lines() if line.get_linestyle() == "--" and line.get_color() == "0.5"]
+    assert len(limits) == 2 and all(line.get_visible() for line in limits)
+    assert sorted(line.get_ydata()[0] for line in limits) == [-35.0, 35.0]
     text = dash.refresh(controller="PID CT", omega_n=2.0, ki=5000.0, torque_limit=200.0)
     assert "diverged at t =" in text and dash.error is None
 
@@ -398,6 +400,151 @@ def test_head_to_head_standard_case_timing():
         start = time.perf_counter()
         dash.update(controller=name)
         print(f"  {name}: {1e3 * (time.perf_counter() - start):.1f} ms")
+
+
+def _arm_view(dash, name):
+    """The arm view of the law ``name`` (by its legend label)."""
+    view, = [v for v in dash.motion.views if v.links.get_label() == name]
+    return view
+
+
+def test_head_to_head_compares_two_laws(arm, ref):
+    dash = s44.head_to_head_dashboard(NB_LAWS)
+    assert dash.values["compare_with"] == "PD-gravity" and "compared with PD-gravity" in dash.text
+    ax_e, ax_t = dash.fig.axes[:2]
+    for move in ({}, dict(compare_with="classical PD", payload=1.0), dict(controller="PID CT", compare_with="PD CT")):
+        dash.refresh(**move)
+        values = {k: v for k, v in dash.values.items() if k not in ("controller", "compare_with")}
+        direct = head_to_head_direct(arm, ref, dash.values["compare_with"], **values)
+        for i in range(2):                                       # the compared law's lines: 2 and 3
+            assert np.allclose(ax_e.get_lines()[2 + i].get_ydata(), np.maximum(np.abs(direct.e[:, i]), s44.E_FLOOR),
+                               rtol=1e-7, atol=1e-12)
+            assert np.allclose(ax_t.get_lines()[2 + i].get_ydata(), direct.tau[:, i], rtol=1e-7, atol=1e-9)
+        labels = [t.get_text() for t in dash.fig.axes[2].get_legend().get_texts()]
+        assert labels == [dash.values["controller"], dash.values["compare_with"]]      # the arms' legend
+    dash.refresh(compare_with="none", payload=0.0)
+    assert "compared with" not in dash.text and len(ax_e.get_lines()[2].get_xdata()) == 0
+    assert [t.get_text() for t in dash.fig.axes[2].get_legend().get_texts()] == ["PID CT"]
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_head_to_head_plays_both_arms_as_a_direct_run(arm, ref):
+    dash = s44.head_to_head_dashboard(NB_LAWS)
+    dash.widget()
+    assert dash.motion is not None and len(dash.motion.views) == 2 and dash.clock.max == 10000
+    full, blits, frames = dash.full_draws, dash.blits, dash.frames
+    dash.clock.value = 2500
+    assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
+    for name in ("PD CT", "PD-gravity"):
+        direct = head_to_head_direct(arm, ref, name)
+        t, q = direct.t[::4], direct.q[::4]                         # the arms are drawn every 4th sample (4 ms)
+        k = np.searchsorted(t, 2.5, side="right") - 1
+        view = _arm_view(dash, name)
+        assert np.allclose(view.t, t)
+        assert np.allclose(np.array(view.links.get_data()).T, motion.joint_points(arm, q[k])[:, :2], atol=1e-9)
+        assert np.allclose(np.array(view.trace.get_data()).T, motion.joint_points(arm, q[: k + 1])[:, -1, :2],
+                           atol=1e-9)
+    x, y = _arm_view(dash, "PD CT").target.get_data()
+    assert np.allclose([x[0], y[0]], np.asarray(arm.fk(ref(t[k])[0]))[:2], atol=1e-9)   # the desired hand
+    assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(2.5)] * 2
+    assert all(line.axes in dash.fig.axes[:2] for line in dash.motion.marker.lines)
+    sag = np.hypot(*(np.array(_arm_view(dash, "PD-gravity").links.get_data())[:, -1]
+                     - np.array(_arm_view(dash, "PD CT").links.get_data())[:, -1]))
+    assert sag > 0.02                                     # the two hands are visibly apart (m)
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_head_to_head_gain_change_keeps_the_time(arm, ref):
+    dash = s44.head_to_head_dashboard(NB_LAWS)
+    dash.widget()
+    dash.clock.value = 4000
+    dash.refresh(omega_n=25.0)
+    assert dash.motion.time == pytest.approx(4.0) and dash.clock.value == 4000
+    direct = head_to_head_direct(arm, ref, "PD-gravity", omega_n=25.0)
+    k = np.searchsorted(direct.t[::4], 4.0, side="right") - 1
+    assert np.allclose(np.array(_arm_view(dash, "PD-gravity").links.get_data()).T,
+                       motion.joint_points(arm, direct.q[::4][k])[:, :2], atol=1e-9)
+    assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(4.0)] * 2
+
+
+@pytest.fixture(scope="module")
+def puma_setup():
+    return setups.example("4.4-PUMA")
+
+
+@pytest.fixture(scope="module")
+def puma_law(puma_setup):
+    """The notebook's PUMA law (same code)."""
+    M_puma, N_puma = puma_setup.arm.jit.M, puma_setup.arm.jit.N
+
+    def puma_computed_torque(t, q, qd, q_d, qd_d, qdd_d, p):
+        kp, kv = p[0], p[1]
+        return M_puma(q) @ (qdd_d + kv * (qd_d - qd) + kp * (q_d - q)) + N_puma(q, qd)
+
+    return puma_computed_torque
+
+
+def puma_direct(ex, omega_n=10.0, start_error=0.1):
+    """ctlib's built-in computed torque on the PUMA set-up (independent of the notebook's law)."""
+    kp, kv = omega_n**2, 2 * omega_n
+    x0 = np.r_[ex.reference(0.0)[0] - start_error * (np.arange(6) < 3), np.zeros(6)]
+    return ctlib.simulate(ex.arm, ctl.computed_torque(ex.arm, kp, kv), ex.reference, ex.t_final, dt=ex.dt, x0=x0)
+
+
+def test_puma_setup_is_a_rest_to_rest_quintic(puma_setup):
+    ex = puma_setup
+    assert ex.arm.n == 6 and ex.t_final == 4.0
+    for t, q in ((0.0, np.zeros(6)), (2.0, ex.extra["via"]), (4.0, np.zeros(6))):
+        q_d, qd_d, qdd_d = ex.reference(t)
+        assert np.allclose(q_d, q) and np.allclose(qd_d, 0.0) and np.allclose(qdd_d, 0.0)
+    assert np.allclose(ex.x0, np.r_[-0.1, -0.1, -0.1, np.zeros(9)])
+    assert np.allclose(ex.extra["via"][3:], 0.0)                     # the wrist is held at 0
+
+
+def test_puma_dashboard_plots_a_direct_run(puma_setup, puma_law):
+    dash = s44.puma_dashboard(puma_law)
+    assert dash.error is None, dash.text
+    ax_arm, ax_e, ax_t = dash.fig.axes
+    assert hasattr(ax_arm, "zaxis") and ax_arm.get_xlim() == ax_arm.get_ylim() == ax_arm.get_zlim() == (-0.9, 0.9)
+    assert (ax_arm.get_xlabel(), ax_arm.get_ylabel(), ax_arm.get_zlabel()) == ("x (m)", "y (m)", "z (m)")
+    for move in ({}, dict(omega_n=25.0), dict(start_error=0.3), dict(omega_n=3.0)):
+        dash.refresh(**move)
+        assert dash.error is None, dash.text
+        direct = puma_direct(puma_setup, **dash.values)
+        for i in range(3):
+            assert np.allclose(ax_e.get_lines()[i].get_ydata(), direct.e[:, i], atol=1e-9), (move, i)
+            assert np.allclose(ax_t.get_lines()[i].get_ydata(), direct.tau[:, i], rtol=1e-7, atol=1e-7), (move, i)
+        lo, hi = ax_t.get_ylim()
+        late = direct.tau[direct.t >= 0.5, :3]
+        assert lo <= late.min() and hi >= late.max()                 # every later torque is on the axis
+        view, = dash.motion.views
+        assert np.allclose(view.points, motion.joint_points(puma_setup.arm, direct.q), atol=1e-9)
+        assert np.allclose(view.desired, motion.joint_points(puma_setup.arm, direct.q_desired)[:, -1], atol=1e-12)
+    print(f"PUMA dashboard: {1e3 * np.median(dash.times[1:]):.1f} ms per update")
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_puma_dashboard_plays_the_arm_in_3d(puma_setup, puma_law):
+    dash = s44.puma_dashboard(puma_law)
+    dash.widget()
+    assert dash.clock.max == 4000
+    full, blits, frames = dash.full_draws, dash.blits, dash.frames
+    dash.clock.value = 1300
+    assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
+    direct = puma_direct(puma_setup)
+    k = np.searchsorted(direct.t, 1.3, side="right") - 1
+    view, = dash.motion.views
+    drawn = np.array(view.links.get_data_3d()).T
+    assert np.allclose(drawn, motion.joint_points(puma_setup.arm, direct.q[k]), atol=1e-9)
+    hand_d = np.asarray(puma_setup.arm.fk(puma_setup.reference(direct.t[k])[0]))[:3, 3]
+    assert np.allclose(np.array(view.target.get_data_3d()).ravel(), hand_d, atol=1e-9)
+    assert len(view.trace.get_data_3d()[0]) == k + 1
+    assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(1.3)] * 2
+    dash.refresh(omega_n=4.0)                                         # a gain change keeps the time
+    assert dash.motion.time == pytest.approx(1.3) and dash.clock.value == 1300
+    slow = puma_direct(puma_setup, omega_n=4.0)
+    assert np.allclose(np.array(view.links.get_data_3d()).T, motion.joint_points(puma_setup.arm, slow.q[k]),
+                       atol=1e-9)
 
 
 # ---------------------------------------------------------------------------
