@@ -65,6 +65,13 @@ def _points(rows, q, name):
     q = np.atleast_2d(q)
     if q.shape[1] != len(rows):
         raise ValueError(f"q: expected {len(rows)} joint values per sample for {name}, got shape {q.shape}")
+    if all(j == "revolute" and al == 0.0 and d == 0.0 for j, _, al, d, _ in rows):    # planar: sums of angles
+        theta = np.cumsum(q + np.array([th for *_, th in rows]), axis=1)
+        a = np.array([r[1] for r in rows])
+        out = np.zeros((len(q), len(rows) + 1, 3))
+        out[:, 1:, 0] = np.cumsum(a * np.cos(theta), axis=1)
+        out[:, 1:, 1] = np.cumsum(a * np.sin(theta), axis=1)
+        return out[0] if single else out
     T = np.broadcast_to(np.eye(4), (len(q), 4, 4)).copy()
     points = [T[:, :3, 3].copy()]
     for j, (joint, a, alpha, d, theta) in enumerate(rows):

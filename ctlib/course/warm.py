@@ -36,7 +36,8 @@ def _joint_laws(arm):
 
 
 def warm(verbose=True):
-    """Run every built-in law once on each arm of the course (a few steps each); returns seconds."""
+    """Run every built-in law once on each planar arm of the course, the Cartesian set-ups and the
+    PUMA 560's loop (a few steps each); returns seconds."""
     start = time.perf_counter()
     planar = arms.two_link_planar()
     for arm in (planar, arms.two_link_polar(), arms.three_link_planar()):
@@ -59,6 +60,12 @@ def warm(verbose=True):
                                  0.02, dt=s47.dt, x0=s47.x0)
     if verbose:
         print(f"ctlib warm: Cartesian computed torque ready ({time.perf_counter() - t0:.1f} s)", flush=True)
+    t0 = time.perf_counter()           # Section 4.4's PUMA 560 in 3-D: its loop is the longest compile (~30 s)
+    puma = arms.puma560()
+    simulate(puma, controllers.computed_torque(puma, 100.0, 20.0), paths.constant(np.full(puma.n, 0.1)),
+             t_final=0.02, dt=0.005)
+    if verbose:
+        print(f"ctlib warm: {puma.name}: loop ready ({time.perf_counter() - t0:.1f} s)", flush=True)
     return time.perf_counter() - start
 
 
