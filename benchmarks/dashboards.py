@@ -95,7 +95,7 @@ def measure(dash):
 
 def play(dash, frames=100):
     """Play the run (a dashboard with a motion): median and p95 kernel time per frame (ms), or None."""
-    if dash.motion is None:
+    if getattr(dash, "motion", None) is None:      # (a checkout before motions: none)
         return None
     n0 = len(dash.frame_times)
     step = dash.frame_interval_ms
