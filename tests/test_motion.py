@@ -139,3 +139,15 @@ def test_a_3d_view_of_the_puma():
     view.show(1.0)
     x, y, z = view.links.get_data_3d()
     assert np.allclose([x[-1], y[-1], z[-1]], np.asarray(arm.fk([0.5, -0.3, 0.2, 0.0, 0.4, 0.0]))[:3, 3])
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_shorter_run_clamps_the_clock_without_a_frame_of_its_own():
+    dash, view, play = _playing_dashboard()
+    dash.widget()
+    dash.controls["t_final"].value = 3.0
+    dash.clock.value = 2800
+    frames = dash.frames
+    dash.controls["t_final"].value = 1.0           # the run ends before the time shown
+    assert dash.clock.value == dash.clock.max == 1000 and dash.frames == frames
+    assert play.time == pytest.approx(1.0) and len(view.trace.get_xdata()) == 101

@@ -194,6 +194,8 @@ class Dashboard:
         """A frame: the play button or the time slider moved (ms)."""
         start = time.perf_counter()
         self.motion.show(change["new"] / 1e3)
+        if self._quiet:                         # a shorter run clamped the slider: the redraw follows
+            return
         if self._widget is not None:
             try:
                 if self._image is not None:      # PNG mode
@@ -212,9 +214,13 @@ class Dashboard:
         if self.clock is None:
             return
         end = int(round(1e3 * self.motion.duration))
-        for w in (self.play, self.clock):
-            if w.max != end:
-                w.max = end
+        self._quiet = True                      # the slider may clamp its value: no frame for that
+        try:
+            for w in (self.play, self.clock):
+                if w.max != end:
+                    w.max = end
+        finally:
+            self._quiet = False
 
     def _show_status(self):
         """The text, plus (hidden) what was drawn: the values, their number, the times (ms)."""

@@ -638,6 +638,8 @@ def drag_slider(page, i, root, control, bound_s, result, steps=20, step_ms=30):
     page.wait_for_timeout(300)   # frames still on their way
     rec = page.evaluate("() => { const r = window.__ctlibRecord; r.stop(); return {drawn: r.drawn, frames: r.frames}; }")
     drawn, frames = rec["drawn"], rec["frames"]
+    # a status per update (n counts them); an animation frame repeats the last n: one record per n
+    drawn = [d for k, d in enumerate(drawn) if k == 0 or d["n"] != drawn[k - 1]["n"]]
     seq = [d["n"] for d in drawn]
     if any(b <= a for a, b in zip(seq, seq[1:])):
         result.problems.append(f"dragging {control['label']!r}: updates arrived out of order ({seq})")
@@ -661,7 +663,7 @@ def play_dashboard(page, i, result, seconds=2.0):
     While it plays, every new canvas frame is hashed and every instant the kernel drew is
     read from its status.  Problems: fewer than 5 frames, frames whose pixels repeat (the
     arm did not move), or instants that do not increase (the time marker went back or
-    stood still).  Pauses the player afterwards (its play/pause button).
+    stood still).  Pauses the player afterwards (its play/pause button, if it still plays).
     """
     if not _js(page, "(i) => window.__ctlibHelpers.hasPlayer(i)", i):
         return
@@ -669,7 +671,9 @@ def play_dashboard(page, i, result, seconds=2.0):
     page.wait_for_timeout(int(seconds * 1000))
     rec = page.evaluate("() => { const r = window.__ctlibPlay; r.stop();"
                         " return {frames: r.frames, times: r.times}; }")
-    page.locator(f'[{DASH_ATTR}="{i}"] .ctlib-player .widget-play button').first.click()   # play/pause: pause
+    page.evaluate("(i) => { const b = document.querySelector(`[data-ctlib-dashboard=\"${i}\"] .ctlib-player "
+                  ".widget-play button`); if (b && b.querySelector('i.fa-pause')) b.click(); }", i)  # pause if playing
+    page.wait_for_timeout(300)                      # the last frame in flight lands before the moves
     frames, times = rec["frames"], rec["times"]
     hashes = [h for _, h in frames]
     fps = (len(frames) - 1) / ((frames[-1][0] - frames[0][0]) / 1000.0) if len(frames) >= 2 and frames[-1][0] > frames[0][0] else None
@@ -704,6 +708,7 @@ def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, scree
     if screenshot is not None:
         root.screenshot(path=str(screenshot))
         result.screenshot = screenshot
+    play_dashboard(page, i, result)   # at the default values (the drag below may end where a run stops at once)
     changed_any = False
     for _ in range(moves):
         ok, changed = _one_move(page, i, root, main, bound_s, result)
@@ -725,7 +730,6 @@ def exercise_dashboard(page, notebook, frontend, i, moves=5, bound_s=10.0, scree
         return result
     if drag and sliders:
         drag_slider(page, i, root, sliders[0], bound_s, result)
-    play_dashboard(page, i, result)
     return result
 
 
