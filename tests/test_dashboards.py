@@ -312,3 +312,22 @@ def test_a_changed_text_is_drawn_again_not_taken_from_its_sprite():
     axes[0].get_legend().get_texts()[0].set_color("tab:red")
     dash.refresh()
     assert_same_picture(np.asarray(dash.fig.canvas.buffer_rgba()).copy(), agg_picture(dash))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_in_a_kernel_one_message_gives_one_frame(monkeypatch):
+    """Controls that move each other within one message: each update runs, one drawing follows."""
+    import types
+    queued = []
+    shell = types.SimpleNamespace(kernel=types.SimpleNamespace(io_loop=types.SimpleNamespace(add_callback=queued.append)))
+    dash, axes = _ramp_dashboard()
+    dash.widget()
+    monkeypatch.setattr(dashboards, "_shell", lambda: shell)
+    drawn = dash.full_draws + dash.blits
+    for k in (1.1, 1.2, 1.3):                    # as if an observer moved the slider twice more
+        dash.controls["k"].value = k
+    assert [h["k"] for h in dash.history[-3:]] == [1.1, 1.2, 1.3] and len(queued) == 1
+    assert dash.full_draws + dash.blits == drawn  # nothing drawn yet
+    queued.pop()()                               # the message is handled: one drawing
+    assert dash.full_draws + dash.blits == drawn + 1 and axes[0].get_title() == "k = 1.3"
+    assert '&quot;k&quot;: 1.3' in dash._status.value

@@ -61,6 +61,14 @@ __all__ = ["Dashboard", "control", "LIVE"]
 LIVE = importlib.util.find_spec("ipympl") is not None
 
 
+def _shell():
+    try:
+        from IPython import get_ipython
+    except ImportError:                         # pragma: no cover - IPython comes with ipywidgets
+        return None
+    return get_ipython()
+
+
 def control(spec, name):
     """A widget from a short spec.
 
@@ -126,6 +134,7 @@ class Dashboard:
         self.error = None
         self._widget = self._status = self._image = None
         self.live = None                         # the LiveFigure, once shown (ipympl)
+        self._drawing_due = False                # a drawing waits for the end of a kernel message
         self._png = None
         self._quiet = False
         self._call(**self.values)
@@ -182,13 +191,39 @@ class Dashboard:
             return
         self._call(**self.values)
         if self._widget is not None:
-            self._clock_range()
-            try:
-                self._redraw()
-            except Exception as exc:    # e.g. a limit matplotlib refuses: say so, no traceback
-                self.error = exc
-                self.text = f"⚠ the figure could not be drawn: {exc}"
-            self._show_status()
+            self._after_message(self._present)
+
+    def _present(self):
+        """Draw what the last update changed, and say so in the status."""
+        self._clock_range()
+        try:
+            self._redraw()
+        except Exception as exc:        # e.g. a limit matplotlib refuses: say so, no traceback
+            self.error = exc
+            self.text = f"⚠ the figure could not be drawn: {exc}"
+        self._show_status()
+
+    def _after_message(self, draw):
+        """Run ``draw`` once the kernel has handled the message being handled (one frame for it).
+
+        One slider message can change several controls (a control whose observer moves
+        another), each calling ``update``.  Their frames would reach the page within
+        microseconds, and ipympl's page shows a frame by loading it as an image: a frame
+        that arrives while the one before is still loading replaces it, and a lost *diff*
+        frame leaves the picture wrong.  So in a kernel the drawing waits for the end of
+        the message and is done once; with no kernel (a test, a script) it is done at once.
+        """
+        loop = getattr(getattr(_shell(), "kernel", None), "io_loop", None)
+        if loop is None:
+            draw()
+        elif not self._drawing_due:
+            self._drawing_due = True
+
+            def later():
+                self._drawing_due = False
+                draw()
+
+            loop.add_callback(later)
 
     def _time_changed(self, change):
         """A frame: the play button or the time slider moved (ms)."""

@@ -88,12 +88,14 @@ _JS_HELPERS = r"""
     };
     CanvasRenderingContext2D.prototype.__ctlibCounted = true;
   }
-  // What a canvas shows, as a number: FNV-1a over a sample of its pixels; null while blank.
+  // What a canvas shows, as a number: FNV-1a over its pixels; null while blank.
   const canvasHash = (c) => {
     if (!c.width || !c.height) return null;
     const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
     let h = 2166136261, ink = 0;
-    for (let k = 0; k < d.length; k += 28) { h = Math.imul(h ^ d[k], 16777619); ink |= d[k + 3]; }
+    for (let k = 0; k < d.length; k += 4) {     // every pixel: a one-pixel change counts
+      h = Math.imul(h ^ (d[k] | (d[k + 1] << 8) | (d[k + 2] << 16)), 16777619); ink |= d[k + 3];
+    }
     return ink ? 'canvas:' + (h >>> 0).toString(16) : null;
   };
   const text = (el) => (el.innerText || el.textContent || '');
@@ -221,6 +223,10 @@ _JS_HELPERS = r"""
         const l = c.querySelector('.widget-label');
         return { kind: c.matches('.widget-dropdown') ? 'dropdown' : 'slider', label: l ? l.textContent.trim() : '' };
       });
+    },
+    // Frames the live canvases have shown so far, in all.
+    framesShown() {
+      return [...document.querySelectorAll(LIVE_CANVAS)].reduce((n, c) => n + (c.__ctlibFrames || 0), 0);
     },
     hasPlayer(i) { const r = this.root(i); return !!(r && r.querySelector('.ctlib-player .widget-play button')); },
     // Press play and record, until stopped, every frame the canvas gets (time, pixel hash)
@@ -476,6 +482,26 @@ def wait_widgets_rendered(page, bound_s):
                     + [f"dashboard {i} (widget output with controls and an interactive output) "
                        f"shows no figure within {bound_s:.0f} s" for i in nofig])
         page.wait_for_timeout(200)
+
+
+def wait_canvases_settled(page, quiet_s=0.8, bound_s=30.0):
+    """Wait until the live canvases stop receiving frames (for ``quiet_s``), at most ``bound_s``.
+
+    When a page shows its canvases, each asks the kernel for a whole frame; with several
+    large figures that takes the kernel a few seconds after Run All.  A move or a play in
+    that time waits behind them, so the measurements start once the canvases are quiet.
+    Returns the seconds waited.
+    """
+    t0 = time.monotonic()
+    last, since = None, time.monotonic()
+    while time.monotonic() - t0 < bound_s:
+        now = _js(page, "() => window.__ctlibHelpers.framesShown()")
+        if now != last:
+            last, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            break
+        page.wait_for_timeout(100)
+    return time.monotonic() - t0
 
 
 def find_dashboards(page):
@@ -739,6 +765,7 @@ def drive(page, notebook, frontend, *, bound_s=10.0, moves=5, shot_dir=None):
     t0 = time.perf_counter()
     install_helpers(page)
     result.problems += wait_widgets_rendered(page, bound_s)
+    result.timings["settle_s"] = wait_canvases_settled(page)
     n = find_dashboards(page)
     result.timings["dashboards"] = n
     for i in range(1, n + 1):
