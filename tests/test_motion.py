@@ -151,3 +151,14 @@ def test_a_shorter_run_clamps_the_clock_without_a_frame_of_its_own():
     dash.controls["t_final"].value = 1.0           # the run ends before the time shown
     assert dash.clock.value == dash.clock.max == 1000 and dash.frames == frames
     assert play.time == pytest.approx(1.0) and len(view.trace.get_xdata()) == 101
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_the_static_picture_shows_the_instant_played_last():
+    from PIL import Image
+    dash, view, play = _playing_dashboard()
+    dash.widget()
+    dash.clock.value = 300                         # a frame after the first picture
+    shown = np.asarray(dash.live.canvas.buffer_rgba())
+    still = np.asarray(Image.open(io.BytesIO(dash._static_png())).convert("RGBA"))
+    assert np.array_equal(still[: shown.shape[0], : shown.shape[1]], shown)

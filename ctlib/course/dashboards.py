@@ -233,10 +233,7 @@ class Dashboard:
             return
         if self._widget is not None:
             try:
-                if self._image is not None:      # PNG mode
-                    self._image.value = self.render()
-                else:
-                    self.live.draw_frame()
+                self._draw(frame=True)
             except Exception as exc:
                 self.error = exc
                 self.text = f"⚠ the figure could not be drawn: {exc}"
@@ -280,12 +277,18 @@ class Dashboard:
 
     def _redraw(self):
         start = time.perf_counter()
+        self._draw()
+        self.draw_times.append(time.perf_counter() - start)
+
+    def _draw(self, frame=False):
+        """Show the figure as it is now: after an update, or (``frame``) only the moving arm."""
         self._png = None                        # the first frame's picture is out of date
-        if self._image is not None:             # PNG mode
+        if self._image is not None:             # PNG mode: the whole picture either way
             self._image.value = self.render()
+        elif frame:
+            self.live.draw_frame()
         else:
             self.live.draw()
-        self.draw_times.append(time.perf_counter() - start)
 
     # ------------------------------------------------------------ display
     def widget(self):
@@ -344,21 +347,20 @@ class Dashboard:
         With a motion, the arm at a few instants (:meth:`ctlib.course.motion.Motion.strip`)
         is added below the figure: where no kernel is live the run is a static strip.
         """
-        if self._image is not None:
-            png = self._image.value
-        elif self._png is not None:
-            png = self._png                     # nothing was drawn since the first frame
-        else:
-            png = self.live.png()
         if self.motion is None:
-            return png
-        from PIL import Image
+            if self._image is not None:
+                return self._image.value
+            return self._png if self._png is not None else self.live.png()   # _png: nothing drawn since
+        if self._image is not None:
+            from PIL import Image
 
+            top = np.asarray(Image.open(io.BytesIO(self._image.value)).convert("RGBA"))
+        else:
+            top = np.asarray(self.live.canvas.buffer_rgba())
         strip = self.motion.strip(width=self.fig.get_figwidth())
         strip.set_dpi(self.fig.dpi)
         canvas = FigureCanvasAgg(strip)
         canvas.draw()
-        top = np.asarray(Image.open(io.BytesIO(png)).convert("RGBA"))
         bottom = np.asarray(canvas.buffer_rgba())
         width = max(top.shape[1], bottom.shape[1])
         pad = lambda a: np.pad(a, ((0, 0), (0, width - a.shape[1]), (0, 0)), constant_values=255)
