@@ -29,8 +29,12 @@ def test_joint_points_end_at_the_hand(make):
 def test_joint_points_of_a_planar_arm_are_its_links():
     arm = ctlib.arms.two_link_planar(a1=1.0, a2=0.7)
     q = np.array([0.3, -1.1])
-    assert np.allclose(motion.joint_points(arm, q)[:, :2], figures.planar_arm_points(q, [1.0, 0.7]))
-    assert np.allclose(motion.joint_points(arm, q)[:, 2], 0.0)
+    elbow = [math.cos(0.3), math.sin(0.3)]
+    hand = [elbow[0] + 0.7 * math.cos(0.3 - 1.1), elbow[1] + 0.7 * math.sin(0.3 - 1.1)]
+    assert np.allclose(motion.joint_points(arm, q), [[0, 0, 0], [*elbow, 0], [*hand, 0]])
+    qs = np.array([[0.3, -1.1], [1.0, 0.5]])
+    assert np.allclose(figures.planar_arm_points(qs, [1.0, 0.7]),
+                       [figures.planar_arm_points(qk, [1.0, 0.7]) for qk in qs])   # batched = one by one
 
 
 def test_joint_points_of_the_puma_end_at_its_fk():

@@ -74,10 +74,11 @@ def update_lines(axes, res, what=("e", "tau"), rescale=True, caps=None):
 
 
 def planar_arm_points(q, lengths):
-    """Joint positions of a planar revolute arm: array (n + 1, 2) from the base."""
-    theta = np.cumsum(np.asarray(q, dtype=float))
-    steps = np.stack([np.asarray(lengths) * np.cos(theta), np.asarray(lengths) * np.sin(theta)], 1)
-    return np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    """Joint positions of a planar revolute arm from the base: (n + 1, 2), or (N, n + 1, 2) for q (N, n)."""
+    theta = np.cumsum(np.asarray(q, dtype=float), axis=-1)
+    a = np.asarray(lengths, dtype=float)
+    steps = np.stack([a * np.cos(theta), a * np.sin(theta)], -1)
+    return np.concatenate([np.zeros(steps.shape[:-2] + (1, 2)), np.cumsum(steps, axis=-2)], axis=-2)
 
 
 def draw_planar_arm(ax, q, lengths, line=None, **style):

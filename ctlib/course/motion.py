@@ -29,6 +29,8 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
+from .figures import new_figure, planar_arm_points
+
 __all__ = ["joint_points", "ArmView", "TimeMarker", "Motion"]
 
 
@@ -65,17 +67,14 @@ def _points(rows, q, name):
     q = np.atleast_2d(q)
     if q.shape[1] != len(rows):
         raise ValueError(f"q: expected {len(rows)} joint values per sample for {name}, got shape {q.shape}")
-    if all(j == "revolute" and al == 0.0 and d == 0.0 for j, _, al, d, _ in rows):    # planar: sums of angles
-        theta = np.cumsum(q + np.array([th for *_, th in rows]), axis=1)
-        a = np.array([r[1] for r in rows])
+    if _planar(rows):                           # sums of angles, in the x-y plane
         out = np.zeros((len(q), len(rows) + 1, 3))
-        out[:, 1:, 0] = np.cumsum(a * np.cos(theta), axis=1)
-        out[:, 1:, 1] = np.cumsum(a * np.sin(theta), axis=1)
+        out[..., :2] = planar_arm_points(q + np.array([r[4] for r in rows]), [r[1] for r in rows])
         return out[0] if single else out
     T = np.broadcast_to(np.eye(4), (len(q), 4, 4)).copy()
     points = [T[:, :3, 3].copy()]
+    zero = np.zeros(len(q))
     for j, (joint, a, alpha, d, theta) in enumerate(rows):
-        zero = np.zeros(len(q))
         th = theta + (q[:, j] if joint == "revolute" else zero)
         dd = d + (q[:, j] if joint == "prismatic" else zero)
         ct, st, ca, sa = np.cos(th), np.sin(th), np.cos(alpha), np.sin(alpha)
@@ -91,8 +90,8 @@ def _points(rows, q, name):
     return out[0] if single else out
 
 
-def _is_planar(arm):
-    rows = _dh_rows(arm)
+def _planar(rows):
+    """Revolute joints about parallel axes, no offsets along them: an arm in the x-y plane."""
     return all(j == "revolute" and abs(al) < 1e-12 and abs(d) < 1e-12 for j, _, al, d, _ in rows)
 
 
@@ -119,9 +118,9 @@ class ArmView:
     def __init__(self, ax, arm, color="C0", label=None, trace=True):
         self.ax, self.arm = ax, arm
         self.three_d = hasattr(ax, "zaxis")
-        if not self.three_d and not _is_planar(arm):
-            raise ValueError(f"ax: {arm.name} is not a planar arm; give a 3-D axes (projection='3d')")
         self._rows = _dh_rows(arm)               # sympy once; each run is numpy only
+        if not self.three_d and not _planar(self._rows):
+            raise ValueError(f"ax: {arm.name} is not a planar arm; give a 3-D axes (projection='3d')")
         self.t = np.zeros(1)
         self.points = _points(self._rows, np.zeros((1, arm.n)), arm.name)
         self.desired = None
@@ -233,8 +232,6 @@ class Motion:
 
     def strip(self, n=5, width=8.0):
         """A figure of the arm(s) at ``n`` instants from 0 to the end (each panel titled with t)."""
-        from .figures import new_figure
-
         times = np.linspace(0.0, self.duration, n)
         three_d = self.views[0].three_d
         fig, axes = new_figure(1, n, width=width, height_per_row=width / n + 0.4, sharex=not three_d)
