@@ -12,7 +12,6 @@ import os
 import pickle
 import subprocess
 import sys
-import tempfile
 import textwrap
 import warnings
 from pathlib import Path
@@ -22,24 +21,22 @@ import pytest
 from benchmarks import image
 from ctlib import codegen
 from ctlib.codegen import CacheWarning
-from test_cache import FAKE_SOURCE, pendulum
+from test_cache import FAKE_SOURCE, cache  # noqa: F401 (cache: the fixture layers builds on)
 
 SHIPPED_SOURCE = FAKE_SOURCE + "SHIPPED = True\n"
 
 
 @pytest.fixture
-def layers(tmp_path, monkeypatch):
-    """(user cache, shipped cache, chain, module file name); no module imported yet."""
-    user, shipped = tmp_path / "user", tmp_path / "shipped"
+def layers(cache, tmp_path, monkeypatch):
+    """(user cache, shipped cache, chain, module file name); no module imported yet.
+
+    The user's cache is test_cache's ``cache`` fixture (a fresh folder, the fake generator).
+    """
+    user, chain, module = cache
+    shipped = tmp_path / "shipped"
     shipped.mkdir()
-    monkeypatch.setenv("CTLIB_CACHE_DIR", str(user))
     monkeypatch.setenv("CTLIB_SYSTEM_CACHE", str(shipped))
-    monkeypatch.setattr(tempfile, "gettempdir", lambda: str(tmp_path / "tmp"))
-    monkeypatch.setattr(codegen, "generate_source", lambda dyn: FAKE_SOURCE)
-    chain = pendulum()
-    key = codegen._key(chain)
-    monkeypatch.delitem(sys.modules, f"ctlib_generated_arm_{key}", raising=False)
-    yield user, shipped, chain, f"arm_{key}.py"
+    yield user, shipped, chain, module.name
     image.thaw_and_remove(shipped)
 
 
