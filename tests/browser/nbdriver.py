@@ -137,29 +137,33 @@ _JS_HELPERS = r"""
       const r = this.root(i); const el = r && r.querySelector('.ctlib-drawn');
       try { return el ? JSON.parse(el.textContent) : null; } catch (e) { return null; }
     },
-    // Record, while a slider is dragged, every status the kernel sends and every new frame.
-    record(i) {
+    // Until the returned stop(): onStatus(d) for every status the kernel sends (what it drew),
+    // onFrame(t) for every new figure (a live canvas's frame, or an image's new bytes).
+    watch(i, onStatus, onFrame) {
       const r = this.root(i);
-      const rec = { initial: this.drawn(i), drawn: [], frames: [], last: this.figure(i) };
       const el = r.querySelector('.widget-html');
-      const obs = new MutationObserver(() => { const d = this.drawn(i); if (d) rec.drawn.push(d); });
+      const obs = new MutationObserver(() => { const d = this.drawn(i); if (d) onStatus(d); });
       if (el) obs.observe(el, { subtree: true, childList: true, characterData: true });
-      let on = true;
       const c = this.canvas(i);
-      let seen = c ? (c.__ctlibFrames || 0) : 0;
+      let on = true, seen = c ? (c.__ctlibFrames || 0) : 0, last = this.figure(i);
       const tick = () => {
         if (!on) return;
         if (c) {
           const frames = c.__ctlibFrames || 0;
-          if (frames !== seen) { seen = frames; rec.frames.push(c.__ctlibLast); }
+          if (frames !== seen) { seen = frames; onFrame(c.__ctlibLast); }
         } else {
           const now = this.figure(i);
-          if (now !== null && now !== rec.last) { rec.frames.push(performance.now()); rec.last = now; }
+          if (now !== null && now !== last) { last = now; onFrame(performance.now()); }
         }
         requestAnimationFrame(tick);
       };
       requestAnimationFrame(tick);
-      rec.stop = () => { on = false; obs.disconnect(); };
+      return () => { on = false; obs.disconnect(); };
+    },
+    // Record, while a slider is dragged, every status the kernel sends and every new frame.
+    record(i) {
+      const rec = { initial: this.drawn(i), drawn: [], frames: [] };
+      rec.stop = this.watch(i, d => rec.drawn.push(d), t => rec.frames.push(t));
       window.__ctlibRecord = rec;
       return true;
     },
@@ -234,21 +238,9 @@ _JS_HELPERS = r"""
     playRecord(i) {
       const r = this.root(i);
       const c = this.canvas(i);
-      const rec = { frames: [], times: [], start: performance.now() };
-      const el = r.querySelector('.widget-html');
-      const obs = new MutationObserver(() => { const d = this.drawn(i); if (d && d.t_ms !== undefined) rec.times.push(d.t_ms); });
-      if (el) obs.observe(el, { subtree: true, childList: true, characterData: true });
-      let on = true, seen = c ? (c.__ctlibFrames || 0) : 0;
-      const tick = () => {
-        if (!on) return;
-        if (c) {
-          const frames = c.__ctlibFrames || 0;
-          if (frames !== seen) { seen = frames; rec.frames.push([c.__ctlibLast, canvasHash(c)]); }
-        }
-        requestAnimationFrame(tick);
-      };
-      requestAnimationFrame(tick);
-      rec.stop = () => { on = false; obs.disconnect(); };
+      const rec = { frames: [], times: [] };
+      rec.stop = this.watch(i, d => { if (d.t_ms !== undefined) rec.times.push(d.t_ms); },
+                            t => rec.frames.push([t, c ? canvasHash(c) : this.figure(i)]));
       window.__ctlibPlay = rec;
       r.querySelector('.ctlib-player .widget-play button').click();
       return true;
