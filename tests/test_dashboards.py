@@ -331,3 +331,8 @@ def test_in_a_kernel_one_message_gives_one_frame(monkeypatch):
     queued.pop()()                               # the message is handled: one drawing
     assert dash.full_draws + dash.blits == drawn + 1 and axes[0].get_title() == "k = 1.3"
     assert '&quot;k&quot;: 1.3' in dash._status.value
+
+
+def test_planar_arm_points_names_a_q_that_does_not_fit_the_links():
+    with pytest.raises(ValueError, match="q: expected 2 joint angles"):
+        figures.planar_arm_points([0.1], [1.0, 2.0])

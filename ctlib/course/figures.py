@@ -75,8 +75,11 @@ def update_lines(axes, res, what=("e", "tau"), rescale=True, caps=None):
 
 def planar_arm_points(q, lengths):
     """Joint positions of a planar revolute arm from the base: (n + 1, 2), or (N, n + 1, 2) for q (N, n)."""
-    theta = np.cumsum(np.asarray(q, dtype=float), axis=-1)
-    a = np.asarray(lengths, dtype=float)
+    q, a = np.asarray(q, dtype=float), np.asarray(lengths, dtype=float)
+    if q.ndim not in (1, 2) or a.ndim != 1 or q.shape[-1] != len(a):
+        raise ValueError(f"q: expected {a.size} joint angles (one per link length), or rows of them; "
+                         f"got shape {q.shape}")
+    theta = np.cumsum(q, axis=-1)
     steps = np.stack([a * np.cos(theta), a * np.sin(theta)], -1)
     return np.concatenate([np.zeros(steps.shape[:-2] + (1, 2)), np.cumsum(steps, axis=-2)], axis=-2)
 
