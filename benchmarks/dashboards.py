@@ -37,6 +37,7 @@ def _move_values(control, n_up=8, n_drag=20):
     lo, hi, step, v = control.min, control.max, control.step, control.value
     ups = [min(hi, v + step * (k + 1)) for k in range(n_up)]
     drag = [lo + (hi - lo) * k / n_drag for k in range(1, n_drag + 1)]
+    drag = [min(hi, lo + step * round((x - lo) / step)) for x in drag]      # on the slider's steps, as a hand's
     if isinstance(v, int):
         drag = [int(round(x)) for x in drag]
     return ups + drag
@@ -78,11 +79,12 @@ def _run_cells(shell, path):
 
 
 def measure(dash):
-    """Move the first control; (name, n, update median, redraw median, kernel median, p95, full, blit)."""
+    """Move the first control; (name, n, update median, redraw median, kernel median, p95, full, axes, blit, why, play)."""
     dash.widget()
     sliders = [(n, c) for n, c in dash.controls.items() if hasattr(c, "step")]
     name, control = (sliders or list(dash.controls.items()))[0]     # the first slider, as in tests/browser
     n0, f0, b0 = len(dash.times), dash.full_draws, dash.blits
+    a0 = getattr(dash, "axes_draws", 0)              # (a checkout before axes-only drawings: none)
     for value in _move_values(control):
         control.value = value
     upd = [1e3 * t for t in dash.times[n0:]]
@@ -90,7 +92,7 @@ def measure(dash):
     tot = sorted(u + r for u, r in zip(upd, red))
     p95 = tot[min(len(tot) - 1, int(round(0.95 * (len(tot) - 1))))] if tot else float("nan")
     return (name, len(upd), statistics.median(upd), statistics.median(red), statistics.median(tot), p95,
-            dash.full_draws - f0, dash.blits - b0, dash.full_reason, play(dash))
+            dash.full_draws - f0, getattr(dash, "axes_draws", 0) - a0, dash.blits - b0, dash.full_reason, play(dash))
 
 
 def play(dash, frames=100):
@@ -120,18 +122,18 @@ def main(argv=None):
     if args.notebooks:
         paths = [p for p in paths if any(p.name.startswith(n) for n in args.notebooks)]
     print("| notebook | dashboard | control | moves | update (ms) | redraw (ms) | kernel median (ms) "
-          "| kernel p95 (ms) | redraws | last full drawing | play: frame median / p95 (ms) |")
+          "| kernel p95 (ms) | redraws | last drawing not a blit | play: frame median / p95 (ms) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     medians = []
     for path in paths:
         print(f"running {path.name} ...", file=sys.stderr, flush=True)
         dashes, _ = run_notebook(path)
         for k, dash in enumerate(dashes, 1):
-            name, n, u, r, tot, p95, full, blit, why, frames = measure(dash)
+            name, n, u, r, tot, p95, full, axes, blit, why, frames = measure(dash)
             medians.append(tot)
             played = "" if frames is None else f"{frames[0]} frames: {frames[1]:.1f} / {frames[2]:.1f}"
             print(f"| {path.name[:3]} | {k} | {name} | {n} | {u:.1f} | {r:.1f} | {tot:.1f} | {p95:.1f} "
-                  f"| {full} full / {blit} blit | {why if full else ''} | {played} |", flush=True)
+                  f"| {full} full / {axes} axes / {blit} blit | {why if full or axes else ''} | {played} |", flush=True)
     if medians:
         print(f"\n{len(medians)} dashboards: kernel median per dashboard: median {statistics.median(medians):.1f} ms, "
               f"max {max(medians):.1f} ms; {sum(m <= 30 for m in medians)} of {len(medians)} at most 30 ms")

@@ -133,7 +133,7 @@ def test_live_redraw_blits_what_a_full_drawing_would_show():
     dash.widget()
     assert dash.full_draws == 1 and dash.blits == 0
     dash.controls["k"].value = 1.1               # the data leave the y axes: they grow, with room
-    assert dash.full_draws == 2 and axes[0].get_ylim()[1] > 1.1 * 1.15
+    assert dash.full_draws == 2 and axes[0].get_ylim()[1] > 1.1 * 1.15   # wider tick labels: a new layout
     for k in (1.2, 1.3):                         # small steps now fit: only the lines are drawn
         dash.controls["k"].value = k
     assert dash.blits == 2 and dash.full_draws == 2
@@ -143,11 +143,14 @@ def test_live_redraw_blits_what_a_full_drawing_would_show():
     dash.live.invalidate()                       # force a full drawing of the same state
     dash.live.draw()
     assert np.array_equal(blitted, np.asarray(dash.fig.canvas.buffer_rgba()))
-    full = dash.full_draws
+    redrawn = lambda: dash.full_draws + dash.axes_draws
+    full = redrawn()
     dash.controls["k"].value = 5.0               # the data leave the axes: they rescale
-    assert dash.full_draws == full + 1 and axes[0].get_ylim()[1] >= 5.0
+    assert redrawn() == full + 1 and axes[0].get_ylim()[1] >= 5.0
+    assert_same_picture(np.asarray(dash.fig.canvas.buffer_rgba()).copy(), agg_picture(dash))
     dash.controls["k"].value = 0.5               # ... and shrink to a tenth: rescale again
-    assert dash.full_draws == full + 2 and axes[0].get_ylim()[1] < 1.0
+    assert redrawn() == full + 2 and axes[0].get_ylim()[1] < 1.0
+    assert_same_picture(np.asarray(dash.fig.canvas.buffer_rgba()).copy(), agg_picture(dash))
     assert [h["k"] for h in dash.history] == [1.0, 1.1, 1.2, 1.3, 5.0, 0.5]
     assert axes[0].get_xlim() == (0.0, 1.0)      # the data did not leave the x axis: it stays
 
@@ -272,9 +275,10 @@ def test_new_limits_keep_the_layout_unless_tick_labels_need_room():
     dash.live.sticky_limits = False              # every new k changes the limits
     position = axes[0].get_position().bounds
     dash.controls["k"].value = 0.9               # tick labels "0.0" .. "0.8": as wide as before
-    assert dash.full_reason.endswith("(layout kept)") and axes[0].get_position().bounds == position
+    assert dash.axes_draws == 1 and axes[0].get_position().bounds == position
+    assert dash.full_reason == "axes 1: y limits (only those axes drawn)"
     dash.controls["k"].value = 5000.0            # "5000": wider; the layout is made again
-    assert dash.full_draws == 3 and not dash.full_reason.endswith("(layout kept)")
+    assert dash.full_draws == 2 and dash.full_reason == "axes 1: y limits"   # drawn whole, a new layout
     assert axes[0].get_position().bounds != position
     renderer = fig.canvas.get_renderer()
     label = axes[0].yaxis.label.get_window_extent(renderer)
@@ -323,16 +327,94 @@ def test_in_a_kernel_one_message_gives_one_frame(monkeypatch):
     dash, axes = _ramp_dashboard()
     dash.widget()
     monkeypatch.setattr(dashboards, "_shell", lambda: shell)
-    drawn = dash.full_draws + dash.blits
+    drawings = lambda: dash.full_draws + dash.axes_draws + dash.blits
+    drawn = drawings()
     for k in (1.1, 1.2, 1.3):                    # as if an observer moved the slider twice more
         dash.controls["k"].value = k
     assert [h["k"] for h in dash.history[-3:]] == [1.1, 1.2, 1.3] and len(queued) == 1
-    assert dash.full_draws + dash.blits == drawn  # nothing drawn yet
+    assert drawings() == drawn                   # nothing drawn yet
     queued.pop()()                               # the message is handled: one drawing
-    assert dash.full_draws + dash.blits == drawn + 1 and axes[0].get_title() == "k = 1.3"
+    assert drawings() == drawn + 1 and axes[0].get_title() == "k = 1.3"
     assert '&quot;k&quot;: 1.3' in dash._status.value
 
 
 def test_planar_arm_points_names_a_q_that_does_not_fit_the_links():
     with pytest.raises(ValueError, match="q: expected 2 joint angles"):
         figures.planar_arm_points([0.1], [1.0, 2.0])
+
+
+def _two_panels(text=None):
+    """Two panels stacked; only the lower one's data follow the slider."""
+    fig, axes = figures.new_figure(2, 1)
+    t = np.linspace(0.0, 1.0, 100)
+    axes[0].plot(t, np.sin(6 * t))
+    figures.style(axes[0], "t (s)", "fixed (m)")
+    line, = axes[1].plot(t, t)
+    figures.style(axes[1], "t (s)", "moving (m)")
+    if text == "suptitle":
+        fig.suptitle("a title above both panels")
+    elif text is not None:
+        fig.text(*text, "a note laid over the figure", fontsize=9)
+
+    def update(k=1.0):
+        line.set_ydata(k * t)
+        figures.fit_limits(axes[1], t, [k * t])
+
+    dash = dashboards.Dashboard(update, fig, k=(1.0, 0.1, 10000.0, 0.1))
+    dash.widget()
+    dash.live.sticky_limits = False              # every new k changes the limits
+    return dash, axes
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_new_limits_of_one_panel_redraw_that_panel_only():
+    from PIL import Image
+    import io
+    dash, axes = _two_panels()
+    canvas = dash.live.canvas
+    sent = []
+    canvas.send_binary = sent.append
+    top = dash.live._regions[axes[0]]
+    before = np.asarray(canvas.buffer_rgba()).copy()
+    dash.controls["k"].value = 0.8               # new y limits below; tick labels no wider
+    assert (dash.full_draws, dash.axes_draws) == (1, 1)
+    assert dash.full_reason == "axes 2: y limits (only those axes drawn)"
+    after = np.asarray(canvas.buffer_rgba()).copy()
+    assert_same_picture(after, agg_picture(dash))
+    rows = slice(top[0], top[1])                 # the upper panel's pixels were left alone
+    assert np.array_equal(after[rows], before[rows])
+    before = after
+    dash.controls["k"].value = 0.7               # again: a diff frame of the changed pixels
+    assert dash.axes_draws == 2 and canvas._image_mode == "diff" and len(sent) == 2
+    after = np.asarray(canvas.buffer_rgba()).copy()
+    assert_same_picture(after, agg_picture(dash))
+    frame = np.asarray(Image.open(io.BytesIO(sent[-1])))
+    changed = (after != before).any(axis=2)
+    assert changed.any() and np.array_equal(frame[changed], after[changed]) and not frame[~changed].any()
+    dash.controls["k"].value = 5000.0            # "5000" is wider: the layout is made again
+    assert dash.full_draws == 2 and dash.full_reason == "axes 2: y limits"
+    assert_same_picture(np.asarray(canvas.buffer_rgba()).copy(), agg_picture(dash))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_panel_is_not_redrawn_alone_when_its_pixels_reach_a_figure_text():
+    dash, axes = _two_panels(text=(0.3, 0.2))    # a figure text over the lower panel
+    dash.controls["k"].value = 0.8
+    assert dash.axes_draws == 0 and dash.full_draws == 2 and dash.full_reason.endswith("(layout kept)")
+    assert_same_picture(np.asarray(dash.live.canvas.buffer_rgba()).copy(), agg_picture(dash))
+    dash, axes = _two_panels(text="suptitle")    # one above both panels' pixels: no matter
+    dash.controls["k"].value = 0.8
+    assert dash.axes_draws == 1
+    assert_same_picture(np.asarray(dash.live.canvas.buffer_rgba()).copy(), agg_picture(dash))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_neighbour_whose_pixels_are_reached_is_drawn_again_too():
+    dash, axes = _two_panels()
+    dash.fig.get_layout_engine().set(h_pad=0.0, hspace=0.0)     # the panels' labels touch
+    live = dash.live
+    live.canvas.draw()                           # a new layout (and a new background)
+    assert canvas._overlap(live._regions[axes[0]], live._regions[axes[1]])
+    dash.controls["k"].value = 0.8
+    assert dash.axes_draws == 1
+    assert_same_picture(np.asarray(live.canvas.buffer_rgba()).copy(), agg_picture(dash))

@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 from matplotlib.legend import Legend
 from matplotlib.text import Text
+from matplotlib.transforms import Bbox
 
 __all__ = ["LiveFigure", "png_bytes", "sticky", "shown_tick_labels"]
 
@@ -123,6 +124,25 @@ class _Sprites:
         return slice(r0, r1), slice(c0, c1), sprite[..., :3] * alpha, 1.0 - alpha
 
 
+def _pixels(boxes, renderer, pad=1):
+    """The canvas rows and columns ``(row0, row1, col0, col1)`` that cover display boxes, ``pad`` wider."""
+    x0 = min(b.x0 for b in boxes); x1 = max(b.x1 for b in boxes)
+    y0 = min(b.y0 for b in boxes); y1 = max(b.y1 for b in boxes)
+    w, h = int(renderer.width), int(renderer.height)
+    return (max(0, int(np.floor(h - y1)) - pad), min(h, int(np.ceil(h - y0)) + pad),
+            max(0, int(np.floor(x0)) - pad), min(w, int(np.ceil(x1)) + pad))
+
+
+def _union(a, b):
+    """The smallest pixel region ``(row0, row1, col0, col1)`` holding both."""
+    return min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])
+
+
+def _overlap(a, b):
+    """Whether two pixel regions ``(row0, row1, col0, col1)`` share a pixel."""
+    return a[0] < b[1] and b[0] < a[1] and a[2] < b[3] and b[2] < a[3]
+
+
 def shown_tick_labels(axis):
     """The major tick labels of a matplotlib axis that lie in its view (and have text)."""
     lo, hi = sorted(axis.get_view_interval())
@@ -161,13 +181,14 @@ class LiveFigure:
     def __init__(self, fig, moving=None):
         self.fig = fig
         self.moving = moving or (lambda: [])
-        self.full_draws = self.blits = 0
+        self.full_draws = self.blits = self.axes_draws = 0
         self.full_reason = ""
         self._background = self._frame_background = self._key = None
         self._room = None                        # tick labels' room in the last layout
         self._sprites = _Sprites()
         self._inside = {}                        # (legend, axes box) -> the legend lies over its axes
         self._shown = {}
+        self._regions = {}                       # axes -> the pixels its background covers (see _region)
         self.canvas = self._make_canvas()
 
     def invalidate(self):
@@ -259,12 +280,119 @@ class LiveFigure:
         strip = lambda k: tuple(v for i, v in enumerate(k) if i not in self._LIMITS)
         return all(strip(a) == strip(b) for a, b in zip(key[3:], self._key[3:]))
 
-    def _tick_room(self):
-        """Per axes, the widest y and tallest x tick label drawn (pixels)."""
+    def _tick_room(self, only=None):
+        """Per axes, the widest y and tallest x tick label drawn (pixels): a list, or a dict for ``only``."""
         renderer = self.fig.canvas.get_renderer()
-        return [(max((t.get_window_extent(renderer).width for t in shown_tick_labels(ax.yaxis)), default=0.0),
-                 max((t.get_window_extent(renderer).height for t in shown_tick_labels(ax.xaxis)), default=0.0))
-                for ax in self.fig.axes]
+
+        def room(ax):
+            return (max((t.get_window_extent(renderer).width for t in shown_tick_labels(ax.yaxis)), default=0.0),
+                    max((t.get_window_extent(renderer).height for t in shown_tick_labels(ax.xaxis)), default=0.0))
+
+        if only is not None:
+            return {k: room(self.fig.axes[k]) for k in only}
+        return [room(ax) for ax in self.fig.axes]
+
+    def _region(self, ax):
+        """Where ``ax``'s background lies: ``(row0, row1, col0, col1)`` of the canvas (None: hidden).
+
+        For a plain 2-D axes: its box with its spines and ticks, the tick labels, offset
+        text and axis labels of both axes, and a legend that is background (outside the
+        axes).  For others (3-D) the box matplotlib gives for the whole axes.  Either is
+        1 pixel wider on every side, for antialiasing.
+        """
+        if not ax.get_visible():
+            return None
+        renderer = self.fig.canvas.get_renderer()
+        if not self._drawable(ax):
+            return _pixels([ax.get_tightbbox(renderer)], renderer, pad=2)
+        px = self.fig.dpi / 72.0
+        ticks = max((t.tick1line.get_markersize() for axis in (ax.xaxis, ax.yaxis)
+                     for t in axis.get_major_ticks()[:1] + axis.get_minor_ticks()[:1]), default=0.0)
+        side = lambda axis, names: (ticks + 1.0) * px if axis.get_ticks_position() in names else px
+        box = ax.bbox                            # 1 point for the spines; the ticks on their sides
+        boxes = [Bbox.from_extents(box.x0 - side(ax.yaxis, ("left", "default", "unknown")),
+                                   box.y0 - side(ax.xaxis, ("bottom", "default", "unknown")),
+                                   box.x1 + side(ax.yaxis, ("right", "default", "unknown")),
+                                   box.y1 + side(ax.xaxis, ("top", "default", "unknown")))]
+        boxes += [b for b in (ax.xaxis.get_tightbbox(renderer), ax.yaxis.get_tightbbox(renderer)) if b is not None]
+        legend = ax.get_legend()
+        if legend is not None and not legend.get_animated():
+            boxes.append(legend.get_window_extent(renderer))
+        return _pixels(boxes, renderer)
+
+    @staticmethod
+    def _drawable(ax):
+        """Whether :meth:`_region` holds all ``ax`` draws behind its data, so it can be drawn alone.
+
+        Not for 3-D axes, side titles, inset axes or added artists (they may lie elsewhere).
+        """
+        return (ax.name == "rectilinear" and not ax.get_title("left") and not ax.get_title("right")
+                and not ax.child_axes and not ax.artists)
+
+    def _figure_regions(self):
+        """Pixels of the figure's own texts and legends (None: the figure draws more than those)."""
+        fig = self.fig
+        if fig.lines or fig.patches or fig.images or fig.artists or fig.subfigs:
+            return None
+        renderer = fig.canvas.get_renderer()
+        return [_pixels([a.get_window_extent(renderer)], renderer) for a in [*fig.texts, *fig.legends]
+                if a.get_visible()]
+
+    def _draw_axes_only(self, key):
+        """After a change of limits only: draw only the axes whose limits changed; False if it cannot.
+
+        Over the kept background, the pixels each such axes covers (before and after,
+        :meth:`_region`) are painted with the figure's colour and the axes is drawn there,
+        without its animated artists, in the layout it has.  A neighbour whose pixels those
+        reach is drawn again too.  It cannot when they reach a figure text or an axes that
+        cannot be drawn alone (3-D), or when a tick label now needs more room than the
+        layout gave it; then the caller draws the whole figure.  A change of one panel's
+        limits then costs that panel's drawing (10-50 ms) instead of the figure's
+        (100-400 ms).
+        """
+        colour = np.asarray(self.fig.patch.get_facecolor())
+        if self._room is None or self._background is None or colour[3] < 1.0:
+            return False
+        axes = self.fig.axes
+        changed = [k for k, (a, b) in enumerate(zip(key[3:], self._key[3:])) if a != b]
+        now = {k: self._region(axes[k]) for k in changed}          # (the new tick labels are set here)
+        room = self._tick_room(only=changed)
+        if any(w > self._room[k][0] + 0.5 or h > self._room[k][1] + 0.5 for k, (w, h) in room.items()):
+            return False                         # labels need more room: a new layout
+        regions = [self._regions.get(ax) for ax in axes]
+        for k in changed:
+            if regions[k] is not None and now[k] is not None:
+                regions[k] = _union(regions[k], now[k])
+        drawn, grown = set(changed), True
+        while grown:                             # and the neighbours those pixels reach
+            grown = False
+            for k, region in enumerate(regions):
+                if k not in drawn and region is not None and any(
+                        regions[j] is not None and _overlap(region, regions[j]) for j in drawn):
+                    drawn.add(k)
+                    grown = True
+        around = self._figure_regions()
+        if (around is None or not all(self._drawable(axes[k]) for k in drawn)
+                or any(regions[k] is None and axes[k].get_visible() for k in drawn)
+                or any(_overlap(regions[k], r) for k in drawn if regions[k] is not None for r in around)):
+            return False
+        canvas = self.fig.canvas
+        canvas.restore_region(self._background)
+        pixels = np.asarray(canvas.buffer_rgba())
+        rgba = np.round(255 * colour).astype(np.uint8)
+        for k in drawn:
+            if regions[k] is not None:
+                r0, r1, c0, c1 = regions[k]
+                pixels[r0:r1, c0:c1] = rgba
+        renderer = canvas.get_renderer()
+        for k in sorted(drawn):                  # in the figure's order, as a whole drawing
+            axes[k].draw(renderer)
+        if self._layout_key() != key:
+            return False                         # the drawing moved an axes (an aspect): draw it all
+        self._regions.update({axes[k]: now[k] for k in changed})
+        self._keep_background(key)
+        canvas.blit(self.fig.bbox)              # ipympl sends the pixels that changed
+        return True
 
     def _draw_in_layout(self):
         """Draw the whole figure keeping the last layout; False if new tick labels need more room.
@@ -294,11 +422,15 @@ class LiveFigure:
 
     def _on_draw(self, event):
         """After any full drawing (ours, or one the browser asks for): keep the background."""
-        canvas = self.fig.canvas
-        self._background = canvas.copy_from_bbox(self.fig.bbox)
+        self._regions = {ax: self._region(ax) for ax in self.fig.axes}
+        self._keep_background(self._layout_key())
+
+    def _keep_background(self, key):
+        """Keep the canvas as the background of what ``key`` describes, then draw the animated artists."""
+        self._background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
         self._shown = {ax: (ax.get_xlim(), ax.get_ylim(), ax.get_xscale(), ax.get_yscale())
                        for ax in self.fig.axes}
-        self._key = self._layout_key()
+        self._key = key
         self._draw_animated()
 
     def _keep_limits(self):
@@ -335,6 +467,10 @@ class LiveFigure:
         key = self._layout_key()
         if self._background is None or key != self._key:
             self.full_reason = self._difference(key)
+            if self._limits_only(key) and self._draw_axes_only(key):
+                self.full_reason += " (only those axes drawn)"
+                self.axes_draws += 1
+                return
             if not (self._limits_only(key) and self._draw_in_layout()):
                 canvas.draw()                   # background, then _on_draw, then one frame sent
                 self._room = self._tick_room()

@@ -21,8 +21,9 @@ The contract:
 * The figure is **live** (an ipympl canvas): after each ``update`` only what
   changed is drawn again.  While the axes keep their limits, labels and set of
   artists, the lines, texts and titles are drawn over a saved background
-  (blitting, a few milliseconds); otherwise the whole figure is drawn once and
-  the layout is recomputed, so new tick labels never overlap the axis labels.
+  (blitting, a few milliseconds).  When only some axes' limits changed, only
+  those axes are drawn again; otherwise the whole figure is drawn once and the
+  layout is recomputed, so new tick labels never overlap the axis labels.
 * Dragging a slider sends values as fast as the kernel takes them: ipywidgets
   keeps at most one change of a control in flight and replaces any waiting one
   by the newest, so intermediate values coalesce, a stale value is never drawn
@@ -35,8 +36,9 @@ The contract:
   the arm and the time markers are drawn again for each frame.  A new gain
   re-simulates and carries on from the same time.
 * ``dash.times`` holds the duration of every ``update`` call and
-  ``dash.draw_times`` of every redraw, in seconds; ``dash.full_draws`` and
-  ``dash.blits`` count the two kinds of redraw.
+  ``dash.draw_times`` of every redraw, in seconds; ``dash.full_draws``,
+  ``dash.axes_draws`` (only the axes whose limits changed) and ``dash.blits`` count
+  the three kinds of redraw.
 
 Without ipympl (``LIVE = False``) the figure is shown as a PNG image redrawn
 at every change (slower: 0.1-0.3 s per change).
@@ -150,6 +152,11 @@ class Dashboard:
         return self.live.blits if self.live else 0
 
     @property
+    def axes_draws(self):
+        """Drawings of only the axes whose limits changed, so far."""
+        return self.live.axes_draws if self.live else 0
+
+    @property
     def full_reason(self):
         """Why the live figure was last drawn whole."""
         return self.live.full_reason if self.live else ""
@@ -259,7 +266,8 @@ class Dashboard:
         drawn = {"n": len(self.history), "values": {k: _jsonable(v) for k, v in self.history[-1].items()},
                  "update_ms": round(1e3 * self.times[-1], 2) if self.times else None,
                  "draw_ms": round(1e3 * self.draw_times[-1], 2) if self.draw_times else None,
-                 "full_draws": self.full_draws, "blits": self.blits, "full_reason": self.full_reason}
+                 "full_draws": self.full_draws, "axes_draws": self.axes_draws, "blits": self.blits,
+                 "full_reason": self.full_reason}
         if self.motion is not None:
             drawn.update(t_ms=self.clock.value if self.clock is not None else None, frames=self.frames,
                          frame_ms=round(1e3 * self.frame_times[-1], 2) if self.frame_times else None)

@@ -319,7 +319,7 @@ class DashboardResult:
     live: bool = False                            # the figure is an ipympl canvas
     kernel_ms: list = field(default_factory=list)  # update + redraw in the kernel, per move
     update_ms: list = field(default_factory=list)  # of which update() (the simulation)
-    redraws: str = ""                              # full drawings / blits so far
+    redraws: str = ""                              # full drawings / axes-only drawings / blits so far
     full_reason: str = ""                          # why the last full drawing was needed
     drag: dict = field(default_factory=dict)       # steps, frames, fps, values drawn
     play: dict = field(default_factory=dict)       # a motion played: frames, fps, instants drawn
@@ -575,7 +575,8 @@ def _one_move(page, i, root, control, bound_s, result):
     if drawn and drawn.get("update_ms") is not None and drawn.get("draw_ms") is not None:
         result.kernel_ms.append(drawn["update_ms"] + drawn["draw_ms"])
         result.update_ms.append(drawn["update_ms"])
-        result.redraws = f"{drawn.get('full_draws', '?')} full / {drawn.get('blits', '?')} blit"
+        result.redraws = (f"{drawn.get('full_draws', '?')} full / {drawn.get('axes_draws', 0)} axes / "
+                          f"{drawn.get('blits', '?')} blit")
         if drawn.get("full_reason"):
             result.full_reason = drawn["full_reason"]
     if "⚠" in (status or ""):
@@ -796,7 +797,7 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                       f"{d.play.get('frames', '-')} | -")
             ok = ("yes" if d.page_ms and statistics.median(d.page_ms) <= target_ms else
                   "no" if d.page_ms else "-")
-            why = (f" (last full: {d.full_reason})" if d.full_reason and d.full_reason != "first drawing"
+            why = (f" (last not a blit: {d.full_reason})" if d.full_reason and d.full_reason != "first drawing"
                    else "")
             lines.append(f"| {d.notebook} | {d.frontend} | {d.index} | {d.label} | "
                          f"{'live' if d.live else 'png'} | {len(d.wall_ms)} | {s['median_kernel']} | "
