@@ -135,9 +135,16 @@ def test_digital_dashboard_snaps_the_step_and_reports_instability(nb, arm):
     assert abs(0.1 / (t[1] - t[0]) - round(0.1 / (t[1] - t[0]))) < 1e-6
     text = timed(update, T=0.15, T_R=0.005)
     assert text.startswith("⚠ T = 150 ms") and "diverged at t =" in text and "unstable: |z| =" in text
-    assert fig.axes[0].get_title().startswith("⚠ unstable: diverged at t =")
+    assert fig.axes[0].get_title() == "⚠ unstable: the run diverged (see below)"     # the time: in the text
     text = timed(update, T=0.1, kv=25.0)                      # T kv = 2.5 > 2
-    assert "sampled loop unstable" in text and fig.axes[0].title.get_color() == "tab:red"
+    assert "sampled loop unstable: |z| = " in text and "T k_v = 2.5" in text
+    assert fig.axes[0].title.get_color() == "tab:red" and "⚠" in fig.axes[0].get_title()
+    titles = set()
+    for T in (0.02, 0.03, 0.05):                              # stable: the title stays, the numbers move
+        text = timed(update, T=T)
+        assert "sampled loop stable: |z| = " in text and f"T k_v = {20 * T:.3g}" in text
+        titles.add(fig.axes[0].get_title())
+    assert titles == {"sampled loop stable (cf. Figure 4.3.3)"}
 
 
 def test_digital_loop_controls_offer_only_divisors(arm):
@@ -208,7 +215,8 @@ def test_van_der_pol_dashboard_plots_the_run_of_its_slider(nb):
             assert np.all(np.isnan(env.get_ydata()))
         amplitude = float(text.split("max x1 = ")[1].split(",")[0])
         assert (1.99 if alpha >= 0.1 else 1.5) < amplitude < 2.03
-        assert f"alpha = {alpha:g}" in ax_t.get_title()
+        assert text.startswith(f"alpha = {alpha:g}: ")
+        assert ax_t.get_title() == "Van der Pol oscillator, x(0) = (0.1, 0.1)"    # alpha: on its slider
     with pytest.raises(ValueError, match="alpha must be positive"):
         update(alpha=0.0)
 
