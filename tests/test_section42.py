@@ -4,7 +4,6 @@ moved, plotted data compared with a direct computation), the library's polynomia
 against the derivations, and the Problem 4.2-x checks with right and wrong answers (a wrong answer
 gets a hint, never the expected value)."""
 import pathlib
-import textwrap
 import time
 
 import numpy as np
@@ -25,7 +24,7 @@ NOTEBOOK_DEFINES = ("def workspace_message", "def circle_dashboard", "VIA_TIMES 
 @pytest.fixture(scope="module")
 def nb():
     """The notebook's workspace test and dashboards, executed from its cells (what a student runs)."""
-    ns = {"np": np, "ctlib": ctlib, "textwrap": textwrap, "Figure": Figure, "Dashboard": dashboards.Dashboard,
+    ns = {"np": np, "ctlib": ctlib, "Figure": Figure, "Dashboard": dashboards.Dashboard,
           **{name: getattr(figures, name) for name in ("new_figure", "style", "fit_limits", "draw_planar_arm")},
           **{name: getattr(motion, name) for name in ("ArmView", "Motion", "TimeMarker")}}
     return notebook_code.namespace(NOTEBOOK.name, NOTEBOOK_DEFINES, ns)
@@ -109,12 +108,35 @@ def test_circle_dashboard(nb):
         assert (theta2 < 0).all()                                    # elbow up: theta2 < 0
         assert motion.marker.lines[0].get_xdata()[0] == pytest.approx(t)
     text = timed(update, x_c=3.8, y_c=0.0)
-    assert text.startswith("⚠ circle leaves the workspace") and "⚠" in fig.axes[0].get_title()
+    assert text.startswith("⚠ circle leaves the workspace: its farthest point is r = 4.3 m")   # the numbers:
+    assert fig.axes[0].get_title() == "⚠ circle leaves the workspace (see below)"             # in the text
+    assert fig.axes[0].title.get_color() == "tab:red"
     motion.show(2.0)
     assert np.isnan(np.array(view.links.get_data(), dtype=float)[:, 1:]).all()      # no arm drawn (the base stays)
     text = timed(update, x_c=-1.0, y_c=2.0, radius=0.8)               # any reachable circle
     motion.show(2.0)
     assert "misses the circle by" in text and np.isfinite(np.array(view.links.get_data())).all()
+
+
+def test_circle_dashboard_joint_limits_hold_the_curves_and_stay(nb):
+    # fixed limits (a change redraws the whole figure): theta2 0..180 deg (down) or -180..0 (up), theta1 on
+    # quarter turns around its curve; every reachable circle's curves lie inside them
+    update, fig, _ = nb["circle_dashboard"](2.0, 2.0)
+    rng = np.random.default_rng(7)
+    for _ in range(60):
+        x_c, y_c, radius, elbow = *rng.uniform(-3.5, 3.5, 2), rng.uniform(0.1, 2.0), rng.choice(["down", "up"])
+        if nb["workspace_message"]((x_c, y_c), radius, 2.0, 2.0) is None:
+            update(x_c=x_c, y_c=y_c, radius=radius, elbow=elbow)
+            for ax in fig.axes[1:]:
+                lo, hi = ax.get_ylim()
+                y = ax.get_lines()[0].get_ydata()
+                assert lo <= y.min() and y.max() <= hi and lo % 90 == 0 and hi % 90 == 0
+            assert fig.axes[2].get_ylim() == ((0, 180) if elbow == "down" else (-180, 0))
+    limits = set()
+    for x_c in np.arange(1.5, 2.61, 0.1):                         # the book's circle, moved along x
+        update(x_c=x_c)
+        limits.add(tuple(ax.get_ylim() + ax.get_xlim() for ax in fig.axes[1:]))
+    assert len(limits) == 1
 
 
 def test_circle_dashboard_joint_plot_matches_the_ik(nb):
@@ -236,6 +258,7 @@ def test_lfpb_dashboard(nb):
                           (dict(given="v", v=45.0), "cannot be reached")):
         text = timed(update, **kwargs)
         assert text.startswith("⚠ infeasible") and words in text
+        assert fig.axes[0].get_title() == f"⚠ infeasible {'velocity' if 'v' in kwargs else 'blend time'} (see below)"
         assert len(fig.axes[0].get_lines()[0].get_xdata()) == 0
 
 
