@@ -348,13 +348,13 @@ def sampling_dashboard(run, t_final=10.0):
         verdict = ("inside the unit circle" if radius < 1 - 1e-9 else
                    "ON the unit circle" if radius <= 1 + 1e-9 else "OUTSIDE the unit circle")
         head = (f"Ts = {_ms(Ts)}, kp = {kp:g}, kv = {kv:g}: linearised eigenvalues {eig} "
-                f"({verdict}; stable for T < {_ms(digital.largest_stable_period(kp, kv))})")
-        start = f"q(0) = (0, {q2_start:g}) rad, " + ("moving with the path" if start_moving else "at rest")
-        _title(ax_e, f"Ts = {_ms(Ts)}, ωn = {omega_n:g} rad/s, inner loop every {int(inner_every)} "
-                     f"sample(s); {start}")
-        if not res.ok:
-            _title(ax_e, f"unstable: {res.status.split(': ')[0]}", ok=False)    # the text has the rest
+                f"({verdict}; stable for T < {_ms(digital.largest_stable_period(kp, kv))})\n"
+                f"inner loop every {int(inner_every)} sample(s); q(0) = (0, {q2_start:g}) rad, "
+                + ("moving with the path" if start_moving else "at rest"))
+        if not res.ok:                         # a fixed warning on the figure; the text has the details
+            _title(ax_e, "⚠ unstable: the run diverged (see below)", ok=False)
             return f"{head}\nunstable: {res.status}"
+        _title(ax_e, "errors between the samples (lines) and at them (dots)")
         at_k, between = sampled_and_intersample_error(res, after=2.0)
         alt = alternation_fraction(res.tau[rows][res.t[rows] >= 2.0, 1])
         return (f"{head}\nmax |e| for t >= 2 s: {at_k:.3g} rad at the samples, {between:.3g} rad "
@@ -392,13 +392,14 @@ def encoder_dashboard(t_final=2.0):
         for k in labels:
             est_lines[k].set_data(rec.t, est[k])
             err_lines[k].set_data(rec.t, est[k] - rec.qd)
+        _title(ax_v, "joint 1's velocity from encoder counts (settings below)")   # fixed: no text to redraw
         rms = info["rms"]      # keep the truth and the smooth estimates in view; the difference may spike
         fit_limits(ax_v, rec.t, [rec.qd, est["filtered"], est["alpha-beta"]])
         fit_limits(ax_err, rec.t, [est[k] - rec.qd for k in labels],
                    cap=3 * max(rms["filtered"], rms["alpha-beta"], 1e-6))
-        _title(ax_v, f"{int(counts_per_rev)} counts/rev (step {rec.step * 1e3:.3g} mrad), noise "
-                     f"{noise_counts:g} counts, T = {_ms(T)}")
-        return (f"RMS velocity error: difference {rms['difference']:.3g}, filtered (ν = {nu:g}, DC gain "
+        return (f"{int(counts_per_rev)} counts/rev (step {rec.step * 1e3:.3g} mrad), noise "
+                f"{noise_counts:g} counts, T = {_ms(T)}\n"
+                f"RMS velocity error: difference {rms['difference']:.3g}, filtered (ν = {nu:g}, DC gain "
                 f"{info['dc_gain']:.3f}) {rms['filtered']:.3g}, alpha-beta {rms['alpha-beta']:.3g} rad/s; "
                 f"one count per sample = {rec.step / T:.3g} rad/s; tracker α = {info['alpha']:.3f}, "
                 f"β = {info['beta']:.4f} (tracking index {info['tracking_index']:.3g})")
@@ -446,13 +447,13 @@ def position_only_dashboard(run, run_measured, t_final=5.0):
         fit_limits(ax_e, [0, t_final], [res.e[res.t >= 0.2], base.e[base.t >= 0.2]], cap=1.0)
         fit_limits(ax_t, [0, t_final], [res.tau], cap=1000.0)
         where = "exact" if not counts_per_rev else f"{int(counts_per_rev)} counts/rev"
-        _title(ax_e, f"Ts = {_ms(Ts)}, ν = {nu:g}, {where}, "
-                     f"{'two filters' if velocity_error == 'filter' else 'variant qd_d - v'}"
-                     f"{'' if initialise else ', NOT initialised'}")
-        if not res.ok:
-            _title(ax_e, f"unstable: {res.status}", ok=False)
-            return f"unstable: {res.status}"
-        return (f"max |e| for t >= 1 s: {res.max_error(1.0):.3g} rad (measured velocities: "
+        head = f"Ts = {_ms(Ts)}, ν = {nu:g}: "
+        if not res.ok:                         # a fixed warning on the figure; the text has the details
+            _title(ax_e, "⚠ unstable: the run diverged (see below)", ok=False)
+            return f"{head}unstable: {res.status}"
+        _title(ax_e, f"{where}, {'two filters' if velocity_error == 'filter' else 'variant qd_d - v'}"
+                     f"{'' if initialise else ', NOT initialised'}")          # the choices, not the sliders
+        return (f"{head}max |e| for t >= 1 s: {res.max_error(1.0):.3g} rad (measured velocities: "
                 f"{base.max_error(1.0):.3g} rad); peak |tau| {res.peak_torque():.4g} N m "
                 f"(measured velocities: {base.peak_torque():.4g} N m)")
 
@@ -493,12 +494,12 @@ def bode_dashboard(k=OUTER_PID["k"], T_I=OUTER_PID["T_I"], T_D=OUTER_PID["T_D"])
         fit_limits(ax_m, omega, [20 * np.log10(np.abs(Kc)), 20 * np.log10(np.abs(Kz))])
         ax_p.set_ylim(-100, 100)
         T_Id, T_Dd, nu = digital.blt_pid_coefficients(k, T_I, T_D, N, Ts)
-        _title(ax_m, f"k = {k:g}, T_I = {T_I:g} s, T_D = {T_D:g} s, N = {N:g}, T = {_ms(Ts)}")
+        _title(ax_m, f"k = {k:g}, T_I = {T_I:g} s, T_D = {T_D:g} s (N and T below)")
         warn = (f"; ν < 0 because T > 2 T_D/N = {_ms(2 * T_D / N)}: the derivative part "
                 "alternates sign at the Nyquist frequency" if nu < 0 else "")
         Kc_n, Kz_n = pid_frequency_response(k, T_I, T_D, N, Ts, np.array([w_nyq]))
-        return (f"T_Id = {T_Id:.4g} s, T_Dd = {T_Dd:.4g} s, ν = {nu:.4f}; at the Nyquist frequency "
-                f"π/T = {w_nyq:.4g} rad/s: |K^c| = {20 * np.log10(abs(Kc_n[0])):.1f} dB, "
+        return (f"N = {N:g}, T = {_ms(Ts)}: T_Id = {T_Id:.4g} s, T_Dd = {T_Dd:.4g} s, ν = {nu:.4f}; "
+                f"at the Nyquist frequency π/T = {w_nyq:.4g} rad/s: |K^c| = {20 * np.log10(abs(Kc_n[0])):.1f} dB, "
                 f"|K| = {20 * np.log10(abs(Kz_n[0])):.1f} dB{warn}")
 
     return update, fig
@@ -538,13 +539,14 @@ def pi_antiwindup_dashboard(run, t_final=8.0):
             line.set_ydata([y, y])
         fit_limits(ax_w, [0, t_final], [r.omega, free.omega])
         fit_limits(ax_u, [0, t_final], [r.u, r.v, free.u[:3]], cap=10.0)
-        _title(ax_w, f"α = {alpha:g}, " + (f"|u| <= {limit:g} V" if limit else "no limit"))
+        _title(ax_w, "the anti-windup PI (Fig. 4.5.9)" + ("" if limit else ", no limit"))
         note = ""
         if limit is not None and limit <= 1.0:
             note = (f"; the limit {limit:g} V is below the 1 V the motor needs to hold ω = 1: "
                     "the command cannot be reached")
         ts = r.settling_time()
-        return (f"overshoot {r.overshoot():.2f} %, 2 % settling time "
+        return (f"α = {alpha:g}, " + (f"|u| <= {limit:g} V" if limit else "no limit") +
+                f": overshoot {r.overshoot():.2f} %, 2 % settling time "
                 f"{'never (within the run)' if math.isinf(ts) else f'{ts:.2f} s'}; "
                 f"no limit: {free.overshoot():.2f} %, {free.settling_time():.2f} s{note}")
 
@@ -604,9 +606,8 @@ def robot_windup_dashboard(run, t_final=2.0):
         for j in range(2):
             fit_limits(axes[j], [0, t_final], [r.e[:, j] for r in runs.values()], cap=1.0)
         fit_limits(axes[2], [0, t_final], [r.tau[:, 0] for r in runs.values()])
-        _title(axes[0], f"kp = {p['kp']:g}, kv = {p['kv']:g}, ki = {ki:g}, |tau| <= {tau_max:g} N m, "
-                        f"Ts = {_ms(p['Ts'])}")
-        return "; ".join(parts)
+        _title(axes[0], f"PID computed torque, kp = {p['kp']:g}, kv = {p['kv']:g}, Ts = {_ms(p['Ts'])}")
+        return f"ki = {ki:g}, |tau| <= {tau_max:g} N m: " + "; ".join(parts)
 
     return update, fig, motion
 

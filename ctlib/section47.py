@@ -253,9 +253,10 @@ def cartesian_dashboard(laws):
         early = res.tau[res.t < T_FIT]
         lo, hi = ax_t.get_ylim()
         off = early.size and (early.min() < lo or early.max() > hi)
-        early_note.set_text(f"t < {T_FIT:g} s: |τ| up to {np.abs(early).max():.3g} N m" if off else "")
+        early_note.set_text(f"t < {T_FIT:g} s: |τ| goes beyond this axis (see below)" if off else "")
         text = (f"{res.label}: max |p_d - p| for t >= 2 s = {res.max_position_error(2.0):.3g} m; "
-                f"peak |tau| = {res.peak_torque():.4g} N m")
+                f"peak |tau| = {res.peak_torque():.4g} N m"
+                + (f" (for t < {T_FIT:g} s |tau| up to {np.abs(early).max():.3g} N m, off the axis)" if off else ""))
         if payload:
             text += "; without the payload " + (f"{base.max_position_error(2.0):.3g} m" if base.ok
                                                 else base.status.split(":")[0])
@@ -289,9 +290,9 @@ def singularity_dashboard(laws):
     exact_view = ArmView(ax_xy, model, color="tab:red", label="exact J^-1, for comparison")
     arm_view = ArmView(ax_xy, model, color="tab:blue", label="arm")
     arm_view.target.set_label("desired point at t")
-    (run_line,) = ax_c.plot([0, 1], [1, 1], lw=1.3, label="cond J(q(t)) in the run")
-    (path_line,) = ax_c.plot([0, 1], [1, 1], "k--", lw=1, label="cond J along the circle (IK)")
-    style(ax_c, None, f"cond J (1; clipped at {COND_CLIP:.0e})")
+    (run_line,) = ax_c.plot([0, 1], [1, 1], lw=1.3, label="in the run")
+    (path_line,) = ax_c.plot([0, 1], [1, 1], "k--", lw=1, label="along the\ncircle (IK)")
+    style(ax_c, None, f"cond J (1; clipped at {COND_CLIP:.0e})", legend="outside")   # outside: drawn once
     motion = Motion([exact_view, arm_view], TimeMarker([ax_c, axd["bottom"]]))
     t_full = np.arange(0, T_CIRCLE, 0.005)
     names = {v: k for k, v in INVERSE_CHOICES.items()}
@@ -312,8 +313,8 @@ def singularity_dashboard(laws):
         run_line.set_data(res.t, np.minimum(res.cond, COND_CLIP))
         path_line.set_data(t_full, np.minimum(condition_along_path(path, t_full), COND_CLIP))
         fit_limits(ax_c, t_full, [run_line.get_ydata(), path_line.get_ydata()], log=True)
-        ax_c.set_title(res.label + ("" if res.ok else " -- stopped"), fontsize=9,
-                       color="k" if res.ok else "tab:red")
+        ax_c.set_title(names[inverse] if res.ok else f"⚠ {names[inverse]}: the run stopped (see below)",
+                       fontsize=9, color="k" if res.ok else "tab:red")        # the law, not the sliders
         reach = cartesian.reach_message(path, *ARM_LENGTHS, t_full)
         lines_ = [f"{res.label}: max |p_d - p| (t >= 1 s) = {res.max_position_error(1.0):.3g} m, "
                   f"peak |tau| = {res.peak_torque():.4g} N m, max cond J = {np.nanmax(res.cond):.3g}"]

@@ -456,14 +456,17 @@ def test_sampling_dashboard():
     for j in range(2):
         np.testing.assert_array_equal(ax_e.get_lines()[j].get_ydata(), direct.e[:, j])
         np.testing.assert_array_equal(ax_t.get_lines()[j].get_ydata(), direct.tau[:, j])
-    assert "moving with the path" in ax_e.get_title()
+    assert "inner loop every 3 sample(s); q(0) = (0, 0.05) rad, moving with the path" in text
+    title = ax_e.get_title()                                         # what the panel shows: no slider values
     text = timed(update, Ts=0.1, omega_n=10.0, inner_every=1)
     assert "ON the unit circle" in text and "alternates at 100 %" in text
     at_rest = np.abs(ax_t.get_lines()[1].get_ydata()).max()
     timed(update, Ts=0.1, q2_start=0.1, start_moving=True)          # on the path: a weak excitation
     assert np.abs(np.diff(ax_t.get_lines()[1].get_ydata()[-200:])).max() < 0.2 * at_rest
+    assert ax_e.get_title() == title
     text = timed(update, Ts=0.105)
     assert text.startswith("Ts = 105 ms") and "unstable: diverged at t =" in text
+    assert ax_e.get_title() == "⚠ unstable: the run diverged (see below)" and ax_e.title.get_color() == "tab:red"
     text = timed(update, Ts=0.05, omega_n=25.0, inner_every=10)
     assert "OUTSIDE" in text and "unstable" in text
     dash = Dashboard(update, fig, **s45.SAMPLING_CONTROLS)
@@ -545,7 +548,8 @@ def test_encoder_dashboard():
     dash = Dashboard(update, fig, **s45.encoder_controls())
     assert dash.error is None
     dash.refresh(counts_per_rev=4096)
-    assert dash.error is None and "4096 counts/rev" in fig.axes[0].get_title()
+    assert dash.error is None and dash.text.startswith("4096 counts/rev (step 1.53 mrad), noise 0 counts")
+    assert "counts/rev" not in fig.axes[0].get_title()               # the settings are in the text
 
 
 def library_position_only(Ts, nu=0.1, unit_gain=False, initialise=True, variant=False,
@@ -565,9 +569,9 @@ def test_position_only_dashboard():
     got = float(text.split("t >= 1 s: ")[1].split(" rad")[0])
     assert got == pytest.approx(0.0061, rel=0.05)
     # every control off its default
-    timed(update, Ts=0.02, nu=0.5, counts_per_rev=256, velocity_error="variant", initialise=False,
-          unit_gain=True)
-    assert "256 counts/rev" in fig.axes[0].get_title()
+    text = timed(update, Ts=0.02, nu=0.5, counts_per_rev=256, velocity_error="variant", initialise=False,
+                 unit_gain=True)
+    assert "256 counts/rev" in fig.axes[0].get_title() and text.startswith("Ts = 20 ms, ν = 0.5: ")
     direct = library_position_only(0.02, 0.5, True, False, True, 256, t_final=5.0)
     base = s45.run_digital_ct(0.02, t_final=5.0)
     for j in range(2):
@@ -606,9 +610,9 @@ def library_motor(alpha=1.0, u_limit=None, t_final=8.0):
 def test_pi_antiwindup_dashboard():
     update, fig = s45.pi_antiwindup_dashboard(library_motor)
     text = timed(update)
-    assert text.startswith("overshoot 0.00 %") and "2.41 s" in text
+    assert text.startswith("α = 0.9, |u| <= 1.5 V: overshoot 0.00 %") and "2.41 s" in text
     text = timed(update, alpha=1.0, u_limit=1.5, saturation=True)
-    assert text.startswith("overshoot 10.84 %")
+    assert text.startswith("α = 1, |u| <= 1.5 V: overshoot 10.84 %")
     u, v = (fig.axes[1].get_lines()[i].get_ydata() for i in (1, 2))   # applied input, controller output
     assert np.abs(u).max() == pytest.approx(1.5) and v.max() > 2.0    # v winds up beyond the limit
     text = timed(update, alpha=0.5, u_limit=2.0, saturation=True)     # both sliders off their defaults
@@ -616,7 +620,7 @@ def test_pi_antiwindup_dashboard():
     np.testing.assert_array_equal(fig.axes[0].get_lines()[1].get_ydata(), direct.omega)
     np.testing.assert_array_equal(fig.axes[1].get_lines()[2].get_ydata(), direct.v)
     text = timed(update, saturation=False)
-    assert text.startswith("overshoot 0.12 %")
+    assert text.startswith("α = 0.9, no limit: overshoot 0.12 %") and "no limit" in fig.axes[0].get_title()
     np.testing.assert_array_equal(fig.axes[0].get_lines()[1].get_ydata(), library_motor(0.9, None).omega)
     text = timed(update, u_limit=0.9)
     assert "cannot be reached" in text
@@ -634,7 +638,8 @@ def test_robot_windup_dashboard(nb):
     assert "none: does not settle" in text and "conditional: settles" in text
     e1_none = fig.axes[0].get_lines()[1].get_ydata()
     assert np.abs(e1_none).max() > 0.4
-    timed(update, ki=30000.0, tau_max=50.0)                           # both sliders off their defaults
+    text = timed(update, ki=30000.0, tau_max=50.0)                    # both sliders off their defaults
+    assert text.startswith("ki = 30000, |tau| <= 50 N m: PD only: ") and "ki" not in fig.axes[0].get_title()
     for i, scheme in enumerate(("PD only", "none", "conditional", "box + conditional", "back-calculation")):
         direct = nb["run_windup"](scheme, ki=30000.0, tau_max=50.0, t_final=2.0)
         np.testing.assert_array_equal(fig.axes[0].get_lines()[i].get_ydata(), direct.e[:, 0])

@@ -242,8 +242,10 @@ def test_singularity_dashboard():
     assert "⚠" not in update()
     text = update(distance=3.7)
     assert "leaves the workspace" in text and "diverged" in text
-    text = update(distance=3.7, inverse="damped")
+    assert ax_c.get_title() == "⚠ exact J^-1: the run stopped (see below)"   # fixed: the details are in the text
+    text = update(distance=3.7, inverse="damped", damping=0.2)
     assert "diverged" not in text and "nearly singular" in text
+    assert ax_c.get_title() == "damped least squares" and "(lambda = 0.2 m)" in text
     cond_path = ax_c.get_lines()[1]
     assert cond_path.get_ydata().max() == s47.COND_CLIP      # out of reach: clipped, not inf
 
@@ -341,7 +343,7 @@ def test_the_circle_torque_axis_is_fitted_after_the_start():
     update, fig, controls, play = s47.cartesian_dashboard(LAWS)
     ax_t = fig.axes[2]
     for omega_n, spike_shown in ((10.0, True), (30.0, True), (2.0, False)):
-        update(omega_n=omega_n, offset=0.2)
+        text = update(omega_n=omega_n, offset=0.2)
         t = ax_t.get_lines()[0].get_xdata()
         tau = np.c_[ax_t.get_lines()[0].get_ydata(), ax_t.get_lines()[1].get_ydata()]
         lo, hi = ax_t.get_ylim()
@@ -350,8 +352,9 @@ def test_the_circle_torque_axis_is_fitted_after_the_start():
         off = early.min() < lo or early.max() > hi
         note = ax_t.texts[0].get_text()
         assert off >= spike_shown and (note != "") == off             # the note says what the axis cuts
-        if off:
-            assert f"|τ| up to {np.abs(early).max():.3g} N m" in note
+        if off:                                                       # the note is fixed, the size is in the text
+            assert note == "t < 0.2 s: |τ| goes beyond this axis (see below)"
+            assert f"for t < 0.2 s |tau| up to {np.abs(early).max():.3g} N m, off the axis" in text
     assert "t ≥ 0.2 s" in ax_t.get_ylabel() and "N m" in ax_t.get_ylabel()
 
 
