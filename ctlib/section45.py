@@ -237,6 +237,14 @@ def _two_rows(top, bottom, height=2.8):
     return fig, ax1, ax2
 
 
+def _round_limits(ax, peak):
+    """y limits +-(1, 2 or 5 times a power of ten) at or above ``peak``: a small change of the
+    data keeps the axis (new limits cost a drawing of the whole figure)."""
+    power = 10.0 ** math.floor(math.log10(max(peak, 1e-9)))
+    top = power * next(m for m in (1, 2, 5, 10) if peak <= m * power * (1 + 1e-9))
+    ax.set_ylim(-top, top)
+
+
 def _title(ax, text, ok=True):
     ax.set_title(text, fontsize=9, color="black" if ok else "tab:red")
 
@@ -314,7 +322,8 @@ def sampling_dashboard(run, t_final=10.0):
                for j, c in ((1, "tab:blue"), (2, "tab:orange"))]
     t_lines = [ax_t.plot([], [], lw=1, label=f"$\\tau_{j}$")[0] for j in (1, 2)]
     for ax in (ax_e, ax_t):
-        style(ax, legend="upper right", ncol=2)
+        style(ax, legend="outside")         # outside: drawn with the background, not at every move
+    ax_t.set_xlim(0, t_final)               # shared, set once: updates fit only the y axes
     arm = planar_arm()
     views = []
     for key, title in (("reach", None), ("hand", "near the hand")):
@@ -324,6 +333,7 @@ def sampling_dashboard(run, t_final=10.0):
         views += [ghost, ArmView(ax, arm, color="tab:red", label="digital, Ts from the slider")]
         _arm_axes(ax, _ARM_VIEW[key], title)
     motion = Motion(views, TimeMarker([ax_e, ax_t]))
+    continuous = {}                # the grey arms' run, for the (omega_n, start) it was made for
 
     def update(Ts=0.02, omega_n=10.0, inner_every=1, q2_start=0.0, start_moving=False):
         x0 = [0.0, float(q2_start), 0.1 * math.pi if start_moving else 0.0, 0.0]
@@ -333,12 +343,15 @@ def sampling_dashboard(run, t_final=10.0):
             e_lines[j].set_data(res.t, res.e[:, j])
             s_lines[j].set_data(res.t[rows], res.e[rows, j])
             t_lines[j].set_data(res.t, res.tau[:, j])
-        fit_limits(ax_e, [0, t_final], [res.e], cap=1.0)
-        fit_limits(ax_t, [0, t_final], [res.tau], cap=300.0)
-        smooth = continuous_ct(omega_n, t_final, x0)
+        fit_limits(ax_e, (), [res.e], cap=1.0)
+        fit_limits(ax_t, (), [res.tau], cap=300.0)
+        if continuous.get("for") != (omega_n, x0):      # Ts and the inner loop do not change it: run once
+            smooth = continuous_ct(omega_n, t_final, x0)
+            for ghost in views[0::2]:
+                ghost.follow(smooth.t, smooth.q)
+            continuous["for"] = (omega_n, x0)
         desired = arm.fk(res.q_desired)
-        for continuous, sampled in (views[0:2], views[2:4]):
-            continuous.follow(smooth.t, smooth.q)
+        for sampled in views[1::2]:
             sampled.follow(res.t, res.q, desired=desired)
         kp, kv = controllers.critical_gains(omega_n)
         eigs = [complex(z) for z in digital.sampled_pd_modes(kp, kv, Ts).eigenvalues]
@@ -382,8 +395,8 @@ def encoder_dashboard(t_final=2.0):
     true_line = ax_v.plot([], [], "k-", lw=2, label="true $\\dot q$")[0]
     est_lines = {k: ax_v.plot([], [], lw=1, label=s)[0] for k, s in labels.items()}
     err_lines = {k: ax_err.plot([], [], lw=1, label=s)[0] for k, s in labels.items()}
-    for ax in (ax_v, ax_err):
-        style(ax, legend="upper right")
+    style(ax_v, legend="outside")           # one legend (the same colours below), drawn with the background
+    style(ax_err, legend=None)
 
     def update(counts_per_rev=1024, noise_counts=0.0, nu=0.1, unit_gain=False, T=0.005):
         rec = encoder_record(int(counts_per_rev), T, noise_counts, t_final)
@@ -394,9 +407,11 @@ def encoder_dashboard(t_final=2.0):
             err_lines[k].set_data(rec.t, est[k] - rec.qd)
         _title(ax_v, "joint 1's velocity from encoder counts (settings below)")   # fixed: no text to redraw
         rms = info["rms"]      # keep the truth and the smooth estimates in view; the difference may spike
-        fit_limits(ax_v, rec.t, [rec.qd, est["filtered"], est["alpha-beta"]])
-        fit_limits(ax_err, rec.t, [est[k] - rec.qd for k in labels],
-                   cap=3 * max(rms["filtered"], rms["alpha-beta"], 1e-6))
+        cap = 3 * max(rms["filtered"], rms["alpha-beta"], 1e-6)
+        for ax, peak in ((ax_v, max(np.abs(v).max() for v in (rec.qd, est["filtered"], est["alpha-beta"]))),
+                         (ax_err, min(max(np.abs(est[k] - rec.qd).max() for k in labels), cap))):
+            ax.set_xlim(rec.t[0], rec.t[-1])
+            _round_limits(ax, 1.05 * peak)
         return (f"{int(counts_per_rev)} counts/rev (step {rec.step * 1e3:.3g} mrad), noise "
                 f"{noise_counts:g} counts, T = {_ms(T)}\n"
                 f"RMS velocity error: difference {rms['difference']:.3g}, filtered (ν = {nu:g}, DC gain "
@@ -430,7 +445,7 @@ def position_only_dashboard(run, run_measured, t_final=5.0):
     ref_line = ax_e.plot([], [], "k:", lw=1, label="$e_2$ with measured velocities (part a)")[0]
     t_lines = [ax_t.plot([], [], lw=1, label=f"$\\tau_{j + 1}$")[0] for j in range(2)]
     for ax in (ax_e, ax_t):
-        style(ax, legend="upper right")
+        style(ax, legend="outside")         # outside: drawn with the background, not at every move
 
     def update(Ts=0.005, nu=0.1, counts_per_rev=0, velocity_error="filter", initialise=True,
                unit_gain=False):
@@ -474,7 +489,7 @@ def bode_dashboard(k=OUTER_PID["k"], T_I=OUTER_PID["T_I"], T_D=OUTER_PID["T_D"])
     d_ph = ax_p.semilogx([], [], "-", color="tab:orange", lw=1.5)[0]
     nyq = [ax.axvline(1.0, color="tab:red", ls="--", lw=1, label="Nyquist π/T") for ax in (ax_m, ax_p)]
     pole = [ax.axvline(1.0, color="tab:gray", ls=":", lw=1, label="filter pole N/T_D") for ax in (ax_m, ax_p)]
-    style(ax_m, legend="upper left")
+    style(ax_m, legend="outside")           # outside: drawn with the background, not at every move
     style(ax_p, legend=None)
     for ax in (ax_m, ax_p):
         ax.set_xlim(omega[0], omega[-1])
@@ -526,7 +541,7 @@ def pi_antiwindup_dashboard(run, t_final=8.0):
     lim_lines = [ax_u.axhline(1.5, color="tab:red", lw=0.8, ls=":") for _ in range(2)]
     ax_w.axhline(1.0, color="k", lw=0.6, ls=":")
     for ax in (ax_w, ax_u):
-        style(ax, legend="upper right")
+        style(ax, legend="outside")         # outside: drawn with the background, not at every move
         ax.set_xlim(0, t_final)
 
     def update(alpha=0.9, u_limit=1.5, saturation=True):
@@ -560,10 +575,11 @@ def robot_windup_dashboard(run, t_final=2.0):
     """PID computed torque under torque limits, one line per anti-windup scheme.
 
     ``run(scheme, ki=..., tau_max=..., t_final=...)`` is the notebook's run of
-    its law for "PD only", "none", "conditional", "box + conditional" and
-    "back-calculation".  On the right the arm moves under "none" and under
-    "conditional" (without and with anti-windup), overlaid in their lines'
-    colours; the cross is the desired hand position.
+    its law for "PD only" (no integrator: ``ki`` is ignored, so it is run once per
+    ``tau_max``), "none", "conditional", "box + conditional" and "back-calculation".
+    On the right the arm moves under "none" and under "conditional" (without and
+    with anti-windup), overlaid in their lines' colours; the cross is the desired
+    hand position.
 
     Returns
     -------
@@ -580,20 +596,25 @@ def robot_windup_dashboard(run, t_final=2.0):
     lines = {s: [ax.plot([], [], lw=1.2, label=s, color=c, ls=":" if s == "PD only" else "-")[0]
                  for ax in axes] for s, c in colors.items()}
     for ax, label in zip(axes, ("$e_1$ (rad)", "$e_2$ (rad)", "$\\tau_1$ (N m)")):
-        style(ax, ylabel=label, legend="upper right" if ax is axes[0] else None)
+        style(ax, ylabel=label, legend="outside" if ax is axes[0] else None)    # outside: drawn once
     axes[2].set_xlabel("time t (s)")
+    axes[2].set_xlim(0, t_final)                       # shared, set once: updates set only the y axes
     shown = {"none": "no anti-windup", "conditional": "conditional integration"}
     arm = planar_arm()
     views = {s: ArmView(ax_arm, arm, color=colors[s], label=label) for s, label in shown.items()}
     _arm_axes(ax_arm, _ARM_VIEW["reach"])
     motion = Motion(list(views.values()), TimeMarker(axes))
+    pd_only = {}                                       # the "PD only" run, for the tau_max it was made for
 
     def update(ki=20000.0, tau_max=35.0):
         p = ROBOT_WINDUP
         if ki >= p["kp"] * p["kv"]:
             raise ValueError(f"unstable even without limits: k_i = {ki:g} >= k_p k_v = "
                              f"{p['kp'] * p['kv']:g}")
-        runs = {s: run(s, ki=ki, tau_max=tau_max, t_final=t_final) for s in colors}
+        if pd_only.get("for") != tau_max:              # no integrator: ki does not change it, run once
+            pd_only.update({"for": tau_max, "run": run("PD only", ki=ki, tau_max=tau_max, t_final=t_final)})
+        runs = {s: pd_only["run"] if s == "PD only" else run(s, ki=ki, tau_max=tau_max, t_final=t_final)
+                for s in colors}
         parts = []
         for s, res in runs.items():
             for j, line in enumerate(lines[s]):
@@ -603,9 +624,9 @@ def robot_windup_dashboard(run, t_final=2.0):
                                      else f"does not settle (max |e| after 1 s = {res.max_error(1.0):.3g} rad)"))
         for s, view in views.items():
             view.follow(runs[s].t, runs[s].q, desired=arm.fk(runs[s].q_desired) if s == "none" else None)
-        for j in range(2):
-            fit_limits(axes[j], [0, t_final], [r.e[:, j] for r in runs.values()], cap=1.0)
-        fit_limits(axes[2], [0, t_final], [r.tau[:, 0] for r in runs.values()])
+        for j in range(2):                             # +-(1, 2, 5 x 10^k): a small step keeps the axis
+            _round_limits(axes[j], min(1.0, max(np.abs(r.e[:, j]).max() for r in runs.values())))
+        axes[2].set_ylim(-1.1 * tau_max, 1.1 * tau_max)    # the torques stay within the limit
         _title(axes[0], f"PID computed torque, kp = {p['kp']:g}, kv = {p['kv']:g}, Ts = {_ms(p['Ts'])}")
         return f"ki = {ki:g}, |tau| <= {tau_max:g} N m: " + "; ".join(parts)
 

@@ -159,7 +159,8 @@ def _xy_figure(xlim, ylim, boundary=None):
     """Workspace (left: fixed limits, equal aspect) and two time panels (right, torques below).
 
     Returns ``fig, axd, desired, taus``: the axes by name (``"xy"``, ``"top"``,
-    ``"bottom"``), the desired path's line and the two torque lines.
+    ``"bottom"``), the desired path's line and the two torque lines.  The time axis is
+    one period of the circle, set here once: updates fit only the y axes (``fit_limits(ax, (), ...)``).
     """
     fig = Figure(figsize=(10, 4.6), layout="constrained")
     axd = fig.subplot_mosaic([["xy", "top"], ["xy", "bottom"]], width_ratios=[1.0, 1.25])
@@ -174,6 +175,7 @@ def _xy_figure(xlim, ylim, boundary=None):
     taus = [axd["bottom"].plot([], [], lw=1.2, label=f"$\\tau_{i + 1}$")[0] for i in range(2)]
     style(axd["bottom"], "time t (s)", "torque (N m)", legend="outside")
     axd["top"].sharex(axd["bottom"])
+    axd["bottom"].set_xlim(0, T_CIRCLE)
     axd["top"].set_yscale("log")
     return fig, axd, desired, taus
 
@@ -187,7 +189,7 @@ def _draw_run(axd, desired, taus, view, path, res, tau_cap=None, fit_from=0.0):
     tau = res.tau if tau_cap is None else np.clip(res.tau, -tau_cap, tau_cap)
     for i, line in enumerate(taus):
         line.set_data(res.t, tau[:, i])
-    fit_limits(axd["bottom"], res.t, [tau[res.t >= fit_from]])
+    fit_limits(axd["bottom"], (), [tau[res.t >= fit_from]])
 
 
 LAW_CHOICES = {"Cartesian CT (4.7.10)": "ct", "approach 2: IK + joint CT": "joint",
@@ -246,7 +248,7 @@ def cartesian_dashboard(laws):
         arm_view.links.set_label("arm with the payload" if payload else "arm")
         err_line.set_data(res.t, np.maximum(res.position_error(), 1e-12))
         err_nominal.set_data(base.t, np.maximum(base.position_error(), 1e-12))
-        fit_limits(ax_e, res.t, [err_line.get_ydata()] + ([err_nominal.get_ydata()] if payload else []),
+        fit_limits(ax_e, (), [err_line.get_ydata()] + ([err_nominal.get_ydata()] if payload else []),
                    log=True)
         _legend_above(ax_xy)
         ax_e.set_title(res.label, fontsize=9, color="k")
@@ -295,6 +297,7 @@ def singularity_dashboard(laws):
     style(ax_c, None, f"cond J (1; clipped at {COND_CLIP:.0e})", legend="outside")   # outside: drawn once
     motion = Motion([exact_view, arm_view], TimeMarker([ax_c, axd["bottom"]]))
     t_full = np.arange(0, T_CIRCLE, 0.005)
+    t_path = t_full[::4]                       # cond J along the circle: 315 points, about one a pixel
     names = {v: k for k, v in INVERSE_CHOICES.items()}
 
     def update(distance=2.24, inverse="exact", damping=0.1, omega_n=10.0):
@@ -309,10 +312,9 @@ def singularity_dashboard(laws):
         _show(exact_view, inverse != "exact")
         arm_view.links.set_label(names[inverse])
         _legend_above(ax_xy)
-        axd["bottom"].set_xlim(0, T_CIRCLE)
         run_line.set_data(res.t, np.minimum(res.cond, COND_CLIP))
-        path_line.set_data(t_full, np.minimum(condition_along_path(path, t_full), COND_CLIP))
-        fit_limits(ax_c, t_full, [run_line.get_ydata(), path_line.get_ydata()], log=True)
+        path_line.set_data(t_path, np.minimum(condition_along_path(path, t_path), COND_CLIP))
+        fit_limits(ax_c, (), [run_line.get_ydata(), path_line.get_ydata()], log=True)
         ax_c.set_title(names[inverse] if res.ok else f"⚠ {names[inverse]}: the run stopped (see below)",
                        fontsize=9, color="k" if res.ok else "tab:red")        # the law, not the sliders
         reach = cartesian.reach_message(path, *ARM_LENGTHS, t_full)
@@ -355,7 +357,7 @@ def orientation_dashboard(law):
     ax_phi.plot([], [], lw=1.4, label="$\\phi_d - \\phi$ (deg)")
     ax_phi.plot([], [], lw=1.2, ls="--", label="$e_o$ the law sees (x 57.3, deg)")
     ax_phi.axhline(0, color="0.5", lw=0.8)
-    style(ax_phi, "time t (s)", "orientation error (deg)")
+    style(ax_phi, "time t (s)", "orientation error (deg)", legend="outside")   # outside: drawn once
     motion = Motion([view], TimeMarker([ax_phi]))
 
     def update(phi0_deg=150.0, error="sin", omega_n=5.0):
