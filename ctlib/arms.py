@@ -13,18 +13,25 @@ values.  Its methods take plain arrays, or batches with leading axes:
 The dynamics are those of Table 3.3.1 / (4.4.1):
 ``M(q) qdd + C(q, qd) qd + F_v qd + F_d sgn(qd) + G(q) + tau_d = tau``
 with ``N = C qd + F + G``.
+
+The ready-made arms below are described by a :class:`Recipe` (the function
+that builds their sympy chain), so an arm whose code is cached loads without
+importing sympy; sympy comes in when the chain is first needed
+(``arm.chain``, ``arm.symbolic``, or generating the code the first time).
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import re
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
-from . import codegen, symbolic
+from . import codegen
 
-__all__ = ["Arm", "two_link_planar", "two_link_polar", "three_link_planar", "puma560"]
+__all__ = ["Arm", "Recipe", "two_link_planar", "two_link_polar", "three_link_planar", "puma560"]
 
 
 def _as_array(x, tail_ndim=1):
@@ -59,12 +66,48 @@ def _parameter_value(name, value, arm_name):
     return x
 
 
+def _sympy():
+    """sympy and :mod:`ctlib.symbolic`, imported when a chain is built or derived."""
+    import sympy
+
+    from . import symbolic
+    return sympy, symbolic
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """A chain given by the function that builds it: ``build(**dict(args))``.
+
+    Its :meth:`key` (for the cache of generated code, :func:`ctlib.codegen.load_module`)
+    is the function's name, ``args`` and the text of this file, so it needs no
+    sympy; an edit of this file regenerates the ready-made arms.
+    """
+
+    build: object
+    args: tuple = ()
+
+    def key(self):
+        """A string that identifies the chain this recipe builds."""
+        text = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+        return repr((self.build.__name__, self.args, text))
+
+    def chain(self):
+        """The :class:`ctlib.symbolic.Chain` (built with sympy)."""
+        return self.build(**dict(self.args))
+
+
+def _derive(chain):
+    """:func:`ctlib.symbolic.derive` of a chain, or of the chain a :class:`Recipe` builds."""
+    return _sympy()[1].derive(chain.chain() if isinstance(chain, Recipe) else chain)
+
+
 class Arm:
     """A serial arm: symbolic model, compiled functions and parameter values.
 
     Parameters
     ----------
-    chain : ctlib.symbolic.Chain
+    chain : ctlib.symbolic.Chain or Recipe
+        The chain, or a :class:`Recipe` that builds it on first use of :attr:`chain`.
     values : dict, optional
         Numerical values for the chain's parameter symbols, by name; missing
         ones are taken from ``chain.values``.  They are checked by name
@@ -81,21 +124,21 @@ class Arm:
     def __init__(self, chain, values=None, _module=None):
         if values is not None and not hasattr(values, "items"):
             raise ValueError(f"values must be a dict of parameter values by name, got {values!r}")
-        self.chain = chain
-        self._module = _module or codegen.load_module(chain, symbolic.derive)
+        self._chain = chain
+        self._module = _module or codegen.load_module(chain, _derive)
         self.param_names = list(self._module.PARAMS)
         given = {str(k): v for k, v in (values or {}).items()}
         unknown = sorted(set(given) - set(self.param_names))
         if unknown:
             raise ValueError(f"unknown parameter(s) {unknown} for "
-                             f"{chain.name}; its parameters are {self.param_names}")
-        merged = {str(k): v for k, v in chain.values.items()}
+                             f"{self.name}; its parameters are {self.param_names}")
+        merged = {} if isinstance(chain, Recipe) else {str(k): v for k, v in chain.values.items()}
         merged.update(given)
-        checked = {k: _parameter_value(k, merged[k], chain.name)
+        checked = {k: _parameter_value(k, merged[k], self.name)
                    for k in self.param_names if k in merged}
         missing = [k for k in self.param_names if k not in merged]
         if missing:
-            raise ValueError(f"no value given for parameter(s) {missing} of {chain.name}")
+            raise ValueError(f"no value given for parameter(s) {missing} of {self.name}")
         self.values = checked
         self.p = np.array([self.values[k] for k in self.param_names], dtype=float)
         self._dynamics = None
@@ -109,7 +152,14 @@ class Arm:
 
     @property
     def name(self):
-        return self.chain.name
+        return self._module.ARM_NAME if isinstance(self._chain, Recipe) else self._chain.name
+
+    @property
+    def chain(self):
+        """The :class:`ctlib.symbolic.Chain` (for a :class:`Recipe`, built on first use)."""
+        if isinstance(self._chain, Recipe):
+            self._chain = self._chain.chain()
+        return self._chain
 
     def __repr__(self):
         vals = ", ".join(f"{k}={v:g}" for k, v in self.values.items())
@@ -122,7 +172,7 @@ class Arm:
         ``arm.symbolic.closed_form("M")`` gives M(q) as one sympy matrix.
         """
         if self._dynamics is None:
-            self._dynamics = symbolic.derive(self.chain)
+            self._dynamics = _derive(self.chain)
         return self._dynamics
 
     def with_params(self, **changes):
@@ -137,7 +187,7 @@ class Arm:
             raise ValueError(f"unknown parameter(s) {sorted(unknown)}; "
                              f"{self.name} has {self.param_names}")
         values = dict(self.values, **changes)
-        return Arm(self.chain, values, _module=self._module)
+        return Arm(self._chain, values, _module=self._module)
 
     @property
     def jit(self):
@@ -278,6 +328,7 @@ class Arm:
 # Ready-made arms
 # --------------------------------------------------------------------------
 def _friction_symbols(links, n):
+    sp, symbolic = _sympy()
     fv = sp.symbols(f"fv1:{n + 1}", real=True)
     fd = sp.symbols(f"fd1:{n + 1}", real=True)
     return tuple(symbolic.Link(**{**lk.__dict__, "viscous": v, "coulomb": d})
@@ -312,13 +363,16 @@ def two_link_planar(m1=1.0, m2=1.0, a1=1.0, a2=1.0, g=9.8, fv=0.0, fd=0.0):
     ``sin(theta2)``).  ``fv``, ``fd``: viscous and Coulomb friction of both
     joints (scalars or pairs), zero by default.
     """
+    fv, fd = _per_joint(fv, 2, "fv"), _per_joint(fd, 2, "fd")
+    return Arm(Recipe(_two_link_planar_chain), _values(2, dict(m1=m1, m2=m2, a1=a1, a2=a2, g=g, fv1=fv[0], fv2=fv[1],
+                                      fd1=fd[0], fd2=fd[1])))
+
+
+def _two_link_planar_chain():
+    sp, symbolic = _sympy()
     m1s, m2s, a1s, a2s = sp.symbols("m1 m2 a1 a2", positive=True)
     chain = symbolic.planar_chain([a1s, a2s], [m1s, m2s], name="two-link planar elbow arm")
-    chain = symbolic.Chain(_friction_symbols(chain.links, 2), chain.gravity, chain.task,
-                           chain.name)
-    fv, fd = _per_joint(fv, 2, "fv"), _per_joint(fd, 2, "fd")
-    return Arm(chain, _values(2, dict(m1=m1, m2=m2, a1=a1, a2=a2, g=g, fv1=fv[0], fv2=fv[1],
-                                      fd1=fd[0], fd2=fd[1])))
+    return symbolic.Chain(_friction_symbols(chain.links, 2), chain.gravity, chain.task, chain.name)
 
 
 def two_link_polar(m1=1.0, m2=1.0, g=9.8, fv=0.0, fd=0.0):
@@ -331,15 +385,19 @@ def two_link_polar(m1=1.0, m2=1.0, g=9.8, fv=0.0, fd=0.0):
     link 1 turns frame 0 so that its z axis points along the arm
     (theta offset pi/2, alpha = pi/2) and link 2 slides along that axis.
     """
+    fv, fd = _per_joint(fv, 2, "fv"), _per_joint(fd, 2, "fd")
+    return Arm(Recipe(_two_link_polar_chain), _values(2, dict(m1=m1, m2=m2, g=g, fv1=fv[0], fv2=fv[1],
+                                                             fd1=fd[0], fd2=fd[1])))
+
+
+def _two_link_polar_chain():
+    sp, symbolic = _sympy()
     m1s, m2s = sp.symbols("m1 m2", positive=True)
     g_s = sp.Symbol("g", positive=True)
     links = (symbolic.Link("revolute", theta=sp.pi / 2, alpha=sp.pi / 2, mass=0),
              symbolic.Link("prismatic", mass=m1s + m2s))
-    chain = symbolic.Chain(_friction_symbols(links, 2), gravity=(0, -g_s, 0), task="xy",
-                           name="two-link polar arm")
-    fv, fd = _per_joint(fv, 2, "fv"), _per_joint(fd, 2, "fd")
-    return Arm(chain, _values(2, dict(m1=m1, m2=m2, g=g, fv1=fv[0], fv2=fv[1],
-                                      fd1=fd[0], fd2=fd[1])))
+    return symbolic.Chain(_friction_symbols(links, 2), gravity=(0, -g_s, 0), task="xy",
+                          name="two-link polar arm")
 
 
 def three_link_planar(m=(1.0, 1.0, 1.0), a=(1.0, 1.0, 0.5), g=9.8, mass_model="point",
@@ -350,15 +408,19 @@ def three_link_planar(m=(1.0, 1.0, 1.0), a=(1.0, 1.0, 0.5), g=9.8, mass_model="p
     with phi = theta1 + theta2 + theta3 the angle of the last link.
     ``mass_model="rod"`` gives uniform links instead of point masses.
     """
+    vals = {f"m{i + 1}": v for i, v in enumerate(m)}
+    vals.update({f"a{i + 1}": v for i, v in enumerate(a)})
+    recipe = Recipe(_three_link_planar_chain, (("mass_model", mass_model), ("task", task)))
+    return Arm(recipe, _values(3, dict(vals, g=g)))
+
+
+def _three_link_planar_chain(mass_model, task):
+    sp, symbolic = _sympy()
     ms = sp.symbols("m1:4", positive=True)
     as_ = sp.symbols("a1:4", positive=True)
     chain = symbolic.planar_chain(as_, ms, mass_model=mass_model, task=task,
                                   name=f"three-link planar arm ({mass_model} masses)")
-    chain = symbolic.Chain(_friction_symbols(chain.links, 3), chain.gravity, chain.task,
-                           chain.name)
-    vals = {f"m{i + 1}": v for i, v in enumerate(m)}
-    vals.update({f"a{i + 1}": v for i, v in enumerate(a)})
-    return Arm(chain, _values(3, dict(vals, g=g)))
+    return symbolic.Chain(_friction_symbols(chain.links, 3), chain.gravity, chain.task, chain.name)
 
 
 #: PUMA 560 standard DH table and link inertias (SI units), as published by
@@ -387,6 +449,11 @@ def puma560(g=9.81):
     The derivation takes seconds and compiling its code takes longer; both
     are cached on disk, so later uses are fast.
     """
+    return Arm(Recipe(_puma560_chain), {"g": g})
+
+
+def _puma560_chain():
+    sp, symbolic = _sympy()
     links = []
     for a, alpha, d, mass, com, inertia in PUMA560_TABLE:
         links.append(symbolic.Link("revolute", a=sp.Float(a), alpha=sp.sympify(alpha),
@@ -394,5 +461,4 @@ def puma560(g=9.81):
                                    com=tuple(sp.Float(c) for c in com),
                                    inertia=sp.diag(*(sp.Float(i) for i in inertia))))
     g_s = sp.Symbol("g", positive=True)
-    chain = symbolic.Chain(tuple(links), gravity=(0, 0, -g_s), task="pose", name="PUMA 560")
-    return Arm(chain, {"g": g})
+    return symbolic.Chain(tuple(links), gravity=(0, 0, -g_s), task="pose", name="PUMA 560")

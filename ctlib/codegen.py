@@ -53,9 +53,6 @@ import tempfile
 import warnings
 from pathlib import Path
 
-import sympy as sp
-from sympy.printing.pycode import PythonCodePrinter
-
 __all__ = ["cache_dir", "system_cache_dir", "load_module", "generate_source", "write_generated",
            "CacheWarning", "CODEGEN_VERSION", "load_jit_module", "load_generated", "generated_path",
            "is_compiled", "compiled_loop",
@@ -195,22 +192,32 @@ def write_generated(path, text):
         raise
 
 
-class _Printer(PythonCodePrinter):
-    """Python code with ``math`` functions and plain float literals."""
+def _printer():
+    """A sympy code printer: Python with ``math`` functions and plain float literals.
 
-    def _print_Rational(self, expr):
-        return repr(float(expr))
+    sympy is imported here and in :func:`generate_source`, when an arm's code is
+    written, and not on import: a kernel that loads cached arms never needs it.
+    """
+    from sympy.printing.pycode import PythonCodePrinter
 
-    def _print_Half(self, expr):
-        return "0.5"
+    class Printer(PythonCodePrinter):
+        def _print_Rational(self, expr):
+            return repr(float(expr))
 
-    def _print_sign(self, expr):
-        x = self._print(expr.args[0])
-        return f"(0.0 if {x} == 0.0 else math.copysign(1.0, {x}))"
+        def _print_Half(self, expr):
+            return "0.5"
+
+        def _print_sign(self, expr):
+            x = self._print(expr.args[0])
+            return f"(0.0 if {x} == 0.0 else math.copysign(1.0, {x}))"
+
+    return Printer({"fully_qualified_modules": True, "standard": "python3"})
 
 
 def _function(name, args, prog, outputs, shape, printer, inline=False):
     """Source of one numba function writing ``outputs`` into ``out``."""
+    import sympy as sp
+
     options = "cache=True, error_model='numpy'" + (", inline='always'" if inline else "")
     lines = [f"@njit({options})",
              f"def {name}({', '.join(args)}, out):"]
@@ -232,8 +239,10 @@ def _function(name, args, prog, outputs, shape, printer, inline=False):
 
 def generate_source(dyn) -> str:
     """Python/numba source for the arm described by ``dyn`` (see module doc)."""
+    import sympy as sp
+
     n = len(dyn.q)
-    printer = _Printer({"fully_qualified_modules": True, "standard": "python3"})
+    printer = _printer()
     unpack_q = [f"    {s.name} = q[{i}]" for i, s in enumerate(dyn.q)]
     unpack_qd = [f"    {s.name} = qd[{i}]" for i, s in enumerate(dyn.qd)]
     unpack_p = [f"    {s.name} = p[{i}]" for i, s in enumerate(dyn.params)]

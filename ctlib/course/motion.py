@@ -27,7 +27,6 @@ instants side by side (a static strip), and the dashboard's picture carries it.
 from __future__ import annotations
 
 import numpy as np
-import sympy as sp
 
 from .figures import new_figure, planar_arm_points
 
@@ -36,6 +35,8 @@ __all__ = ["joint_points", "ArmView", "TimeMarker", "Motion"]
 
 def _dh_rows(arm):
     """Each link's (joint kind, a, alpha, d, theta) as floats, the arm's parameters put in."""
+    import sympy as sp                 # the DH rows are sympy expressions (arm.chain)
+
     def value(x):
         x = sp.sympify(x)
         return float(x.subs({s: arm.values[s.name] for s in x.free_symbols}))
