@@ -339,7 +339,7 @@ class LiveFigure:
                 if a.get_visible()]
 
     def _draw_axes_only(self, key):
-        """After a change of limits only: draw only the axes whose limits changed; False if it cannot.
+        """After a change of limits only: draw only the axes whose limits changed, if it can.
 
         Over the kept background, the pixels each such axes covers (before and after,
         :meth:`_region`) are painted with the figure's colour and the axes is drawn there,
@@ -348,17 +348,18 @@ class LiveFigure:
         cannot be drawn alone (3-D), or when a tick label now needs more room than the
         layout gave it; then the caller draws the whole figure.  A change of one panel's
         limits then costs that panel's drawing (10-50 ms) instead of the figure's
-        (100-400 ms).
+        (100-400 ms).  Returns ``"drawn"``, ``"needs room"`` (a new layout is needed) or
+        ``"cannot"``.
         """
         colour = np.asarray(self.fig.patch.get_facecolor())
         if self._room is None or self._background is None or colour[3] < 1.0:
-            return False
+            return "cannot"
         axes = self.fig.axes
         changed = [k for k, (a, b) in enumerate(zip(key[3:], self._key[3:])) if a != b]
         now = {k: self._region(axes[k]) for k in changed}          # (the new tick labels are set here)
         room = self._tick_room(only=changed)
         if any(w > self._room[k][0] + 0.5 or h > self._room[k][1] + 0.5 for k, (w, h) in room.items()):
-            return False                         # labels need more room: a new layout
+            return "needs room"                  # labels need more room: a new layout
         regions = [self._regions.get(ax) for ax in axes]
         for k in changed:
             if regions[k] is not None and now[k] is not None:
@@ -375,7 +376,7 @@ class LiveFigure:
         if (around is None or not all(self._drawable(axes[k]) for k in drawn)
                 or any(regions[k] is None and axes[k].get_visible() for k in drawn)
                 or any(_overlap(regions[k], r) for k in drawn if regions[k] is not None for r in around)):
-            return False
+            return "cannot"
         canvas = self.fig.canvas
         canvas.restore_region(self._background)
         pixels = np.asarray(canvas.buffer_rgba())
@@ -388,11 +389,11 @@ class LiveFigure:
         for k in sorted(drawn):                  # in the figure's order, as a whole drawing
             axes[k].draw(renderer)
         if self._layout_key() != key:
-            return False                         # the drawing moved an axes (an aspect): draw it all
+            return "cannot"                      # the drawing moved an axes (an aspect): draw it all
         self._regions.update({axes[k]: now[k] for k in changed})
         self._keep_background(key)
         canvas.blit(self.fig.bbox)              # ipympl sends the pixels that changed
-        return True
+        return "drawn"
 
     def _draw_in_layout(self):
         """Draw the whole figure keeping the last layout; False if new tick labels need more room.
@@ -467,11 +468,12 @@ class LiveFigure:
         key = self._layout_key()
         if self._background is None or key != self._key:
             self.full_reason = self._difference(key)
-            if self._limits_only(key) and self._draw_axes_only(key):
+            alone = self._draw_axes_only(key) if self._limits_only(key) else "cannot"
+            if alone == "drawn":
                 self.full_reason += " (only those axes drawn)"
                 self.axes_draws += 1
                 return
-            if not (self._limits_only(key) and self._draw_in_layout()):
+            if not (alone == "cannot" and self._limits_only(key) and self._draw_in_layout()):
                 canvas.draw()                   # background, then _on_draw, then one frame sent
                 self._room = self._tick_room()
             self.full_draws += 1
