@@ -391,9 +391,25 @@ def test_new_limits_of_one_panel_redraw_that_panel_only():
     frame = np.asarray(Image.open(io.BytesIO(sent[-1])))
     changed = (after != before).any(axis=2)
     assert changed.any() and np.array_equal(frame[changed], after[changed]) and not frame[~changed].any()
-    dash.controls["k"].value = 5000.0            # "5000" is wider: the layout is made again
-    assert dash.full_draws == 2 and dash.full_reason == "axes 2: y limits"
+    position = axes[1].get_position().bounds
+    dash.controls["k"].value = 5000.0            # "5000" is wider: its label moves into the margin
+    assert dash.axes_draws == 3 and axes[1].get_position().bounds == position
     assert_same_picture(np.asarray(canvas.buffer_rgba()).copy(), agg_picture(dash))
+    assert_labels_clear(axes[1])
+    dash.controls["k"].value = 500000.0          # "500000" leaves no margin: the layout is made again
+    assert dash.full_draws == 2 and dash.full_reason == "axes 2: y limits"
+    assert axes[1].get_position().bounds != position
+    assert_same_picture(np.asarray(canvas.buffer_rgba()).copy(), agg_picture(dash))
+    assert_labels_clear(axes[1])
+
+
+def assert_labels_clear(ax):
+    """The y label lies inside the figure and left of every tick label."""
+    renderer = ax.figure.canvas.get_renderer()
+    label = ax.yaxis.label.get_window_extent(renderer)
+    ticks = [tl.get_window_extent(renderer) for tl in canvas.shown_tick_labels(ax.yaxis)]
+    assert len(ticks) >= 3
+    assert label.x0 >= 0 and all(label.x1 <= tick.x0 for tick in ticks)
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")

@@ -125,12 +125,19 @@ class _Sprites:
 
 
 def _pixels(boxes, renderer, pad=1):
-    """The canvas rows and columns ``(row0, row1, col0, col1)`` that cover display boxes, ``pad`` wider."""
+    """The canvas rows and columns ``(row0, row1, col0, col1)`` that cover display boxes, ``pad`` wider.
+
+    Not clipped to the canvas: a region may pass its edges (a label cut off).
+    """
     x0 = min(b.x0 for b in boxes); x1 = max(b.x1 for b in boxes)
     y0 = min(b.y0 for b in boxes); y1 = max(b.y1 for b in boxes)
-    w, h = int(renderer.width), int(renderer.height)
-    return (max(0, int(np.floor(h - y1)) - pad), min(h, int(np.ceil(h - y0)) + pad),
-            max(0, int(np.floor(x0)) - pad), min(w, int(np.ceil(x1)) + pad))
+    h = int(renderer.height)
+    return (int(np.floor(h - y1)) - pad, int(np.ceil(h - y0)) + pad, int(np.floor(x0)) - pad, int(np.ceil(x1)) + pad)
+
+
+def _shared(a, b):
+    """How many pixels two regions ``(row0, row1, col0, col1)`` share."""
+    return max(0, min(a[1], b[1]) - max(a[0], b[0])) * max(0, min(a[3], b[3]) - max(a[2], b[2]))
 
 
 def _union(a, b):
@@ -280,17 +287,12 @@ class LiveFigure:
         strip = lambda k: tuple(v for i, v in enumerate(k) if i not in self._LIMITS)
         return all(strip(a) == strip(b) for a, b in zip(key[3:], self._key[3:]))
 
-    def _tick_room(self, only=None):
-        """Per axes, the widest y and tallest x tick label drawn (pixels): a list, or a dict for ``only``."""
+    def _tick_room(self):
+        """Per axes, the widest y and tallest x tick label drawn (pixels)."""
         renderer = self.fig.canvas.get_renderer()
-
-        def room(ax):
-            return (max((t.get_window_extent(renderer).width for t in shown_tick_labels(ax.yaxis)), default=0.0),
-                    max((t.get_window_extent(renderer).height for t in shown_tick_labels(ax.xaxis)), default=0.0))
-
-        if only is not None:
-            return {k: room(self.fig.axes[k]) for k in only}
-        return [room(ax) for ax in self.fig.axes]
+        return [(max((t.get_window_extent(renderer).width for t in shown_tick_labels(ax.yaxis)), default=0.0),
+                 max((t.get_window_extent(renderer).height for t in shown_tick_labels(ax.xaxis)), default=0.0))
+                for ax in self.fig.axes]
 
     def _region(self, ax):
         """Where ``ax``'s background lies: ``(row0, row1, col0, col1)`` of the canvas (None: hidden).
@@ -338,6 +340,29 @@ class LiveFigure:
         return [_pixels([a.get_window_extent(renderer)], renderer) for a in [*fig.texts, *fig.legends]
                 if a.get_visible()]
 
+    def _crowded(self, now):
+        """Whether axes drawn with new tick labels (``now``: their new regions) need a new layout.
+
+        A tick label that got wider pushes its axis label outwards, into the margin the
+        layout left.  That is fine while the axes' region reaches no further past the
+        figure's edges and shares no more pixels with any other axes than it did; else
+        labels would be cut off or overlap, and the layout must be made again.
+        """
+        h, w = int(self.fig.canvas.get_renderer().height), int(self.fig.canvas.get_renderer().width)
+        old = {ax: r for ax, r in self._regions.items() if r is not None}
+        new = dict(old)
+        new.update({self.fig.axes[k]: r for k, r in now.items() if r is not None})
+        for k, r in now.items():
+            ax = self.fig.axes[k]
+            if r is None or ax not in old:
+                continue
+            o = old[ax]
+            if r[0] < min(0, o[0]) or r[2] < min(0, o[2]) or r[1] > max(h, o[1]) or r[3] > max(w, o[3]):
+                return True
+            if any(_shared(r, new[other]) > _shared(o, old[other]) for other in old if other is not ax):
+                return True
+        return False
+
     def _draw_axes_only(self, key):
         """After a change of limits only: draw only the axes whose limits changed, if it can.
 
@@ -345,8 +370,8 @@ class LiveFigure:
         :meth:`_region`) are painted with the figure's colour and the axes is drawn there,
         without its animated artists, in the layout it has.  A neighbour whose pixels those
         reach is drawn again too.  It cannot when they reach a figure text or an axes that
-        cannot be drawn alone (3-D), or when a tick label now needs more room than the
-        layout gave it; then the caller draws the whole figure.  A change of one panel's
+        cannot be drawn alone (3-D), or when new tick labels need more room than the layout
+        gave (:meth:`_crowded`); then the caller draws the whole figure.  A change of one panel's
         limits then costs that panel's drawing (10-50 ms) instead of the figure's
         (100-400 ms).  Returns ``"drawn"``, ``"needs room"`` (a new layout is needed) or
         ``"cannot"``.
@@ -357,8 +382,7 @@ class LiveFigure:
         axes = self.fig.axes
         changed = [k for k, (a, b) in enumerate(zip(key[3:], self._key[3:])) if a != b]
         now = {k: self._region(axes[k]) for k in changed}          # (the new tick labels are set here)
-        room = self._tick_room(only=changed)
-        if any(w > self._room[k][0] + 0.5 or h > self._room[k][1] + 0.5 for k, (w, h) in room.items()):
+        if self._crowded(now):
             return "needs room"                  # labels need more room: a new layout
         regions = [self._regions.get(ax) for ax in axes]
         for k in changed:
@@ -384,7 +408,7 @@ class LiveFigure:
         for k in drawn:
             if regions[k] is not None:
                 r0, r1, c0, c1 = regions[k]
-                pixels[r0:r1, c0:c1] = rgba
+                pixels[max(0, r0):max(0, r1), max(0, c0):max(0, c1)] = rgba
         renderer = canvas.get_renderer()
         for k in sorted(drawn):                  # in the figure's order, as a whole drawing
             axes[k].draw(renderer)
