@@ -343,11 +343,11 @@ def test_planar_arm_points_names_a_q_that_does_not_fit_the_links():
         figures.planar_arm_points([0.1], [1.0, 2.0])
 
 
-def _two_panels(text=None):
-    """Two panels stacked; only the lower one's data follow the slider."""
+def _two_panels(text=None, both=False):
+    """Two panels stacked; only the lower one's data follow the slider (``both``: the two)."""
     fig, axes = figures.new_figure(2, 1)
     t = np.linspace(0.0, 1.0, 100)
-    axes[0].plot(t, np.sin(6 * t))
+    upper, = axes[0].plot(t, np.sin(6 * t))
     figures.style(axes[0], "t (s)", "fixed (m)")
     line, = axes[1].plot(t, t)
     figures.style(axes[1], "t (s)", "moving (m)")
@@ -359,6 +359,9 @@ def _two_panels(text=None):
     def update(k=1.0):
         line.set_ydata(k * t)
         figures.fit_limits(axes[1], t, [k * t])
+        if both:
+            upper.set_ydata(k * np.sin(6 * t))
+            figures.fit_limits(axes[0], t, [k * np.sin(6 * t)])
 
     dash = dashboards.Dashboard(update, fig, k=(1.0, 0.1, 10000.0, 0.1))
     dash.widget()
@@ -434,3 +437,24 @@ def test_a_neighbour_whose_pixels_are_reached_is_drawn_again_too():
     dash.controls["k"].value = 0.8
     assert dash.axes_draws == 1
     assert_same_picture(np.asarray(live.canvas.buffer_rgba()).copy(), agg_picture(dash))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_panels_whose_labels_touch_may_both_widen_their_tick_labels():
+    dash, axes = _two_panels(both=True)
+    dash.fig.get_layout_engine().set(h_pad=0.0, hspace=0.0)     # the panels' labels touch
+    live = dash.live
+    live.canvas.draw()
+    assert canvas._overlap(live._regions[axes[0]], live._regions[axes[1]])
+    dash.controls["k"].value = 0.8               # ("-0.75" is wider than "-1.0": a new layout)
+    full, alone = dash.full_draws, dash.axes_draws
+    dash.controls["k"].value = 50.0              # narrower tick labels
+    before = [live._regions[ax] for ax in axes]
+    dash.controls["k"].value = 500.0             # both panels' tick labels get wider, side by side
+    assert (dash.full_draws, dash.axes_draws) == (full, alone + 2)
+    after = [live._regions[ax] for ax in axes]
+    assert all(a[2] < b[2] for a, b in zip(after, before))      # both reach further left ...
+    assert canvas._overlap(*after)               # ... along the band their labels share
+    assert_same_picture(np.asarray(live.canvas.buffer_rgba()).copy(), agg_picture(dash))
+    for ax in axes:
+        assert_labels_clear(ax)

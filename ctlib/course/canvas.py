@@ -135,9 +135,13 @@ def _pixels(boxes, renderer, pad=1):
     return (int(np.floor(h - y1)) - pad, int(np.ceil(h - y0)) + pad, int(np.floor(x0)) - pad, int(np.ceil(x1)) + pad)
 
 
-def _shared(a, b):
-    """How many pixels two regions ``(row0, row1, col0, col1)`` share."""
-    return max(0, min(a[1], b[1]) - max(a[0], b[0])) * max(0, min(a[3], b[3]) - max(a[2], b[2]))
+def _depth(a, b):
+    """How far two regions ``(row0, row1, col0, col1)`` reach into each other (pixels, 0: apart).
+
+    The shorter side of the rectangle they share: two panels whose labels touch share a
+    thin band, whose depth stays the same when both grow along it.
+    """
+    return max(0, min(min(a[1], b[1]) - max(a[0], b[0]), min(a[3], b[3]) - max(a[2], b[2])))
 
 
 def _union(a, b):
@@ -345,7 +349,7 @@ class LiveFigure:
 
         A tick label that got wider pushes its axis label outwards, into the margin the
         layout left.  That is fine while the axes' region reaches no further past the
-        figure's edges and shares no more pixels with any other axes than it did; else
+        figure's edges and reaches no deeper into any other axes than it did; else
         labels would be cut off or overlap, and the layout must be made again.
         """
         h, w = int(self.fig.canvas.get_renderer().height), int(self.fig.canvas.get_renderer().width)
@@ -359,7 +363,7 @@ class LiveFigure:
             o = old[ax]
             if r[0] < min(0, o[0]) or r[2] < min(0, o[2]) or r[1] > max(h, o[1]) or r[3] > max(w, o[3]):
                 return True
-            if any(_shared(r, new[other]) > _shared(o, old[other]) for other in old if other is not ax):
+            if any(_depth(r, new[other]) > _depth(o, old[other]) for other in old if other is not ax):
                 return True
         return False
 
