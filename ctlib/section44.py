@@ -236,7 +236,8 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
 
     ``pid_law(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps)`` is the notebook's law, ``p = [k_p, k_v, k_i]``.
     Left the joint errors, right the roots of ``s^3 + k_v s^2 + k_p s + k_i``; past ``k_i = k_p k_v``
-    the title says "unstable".  Returns a :class:`ctlib.course.dashboards.Dashboard`.
+    the title says "unstable" (the numbers are in the text under the figure).
+    Returns a :class:`ctlib.course.dashboards.Dashboard`.
     """
     ex = example("4.4-2")                               # the arm, path, gains and tau_d of Example 4.4-2
     fig, (ax_e, ax_r) = figures.new_figure(1, 2, width=10.0, height_per_row=3.4, sharex=False)
@@ -261,8 +262,10 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
         verdict = (f"stable: k_i = {ki:g} < k_p k_v = {bound:g}" if ki < bound else
                    f"marginal: k_i = k_p k_v = {bound:g} (roots on the imaginary axis)" if ki == bound else
                    f"unstable: k_i = {ki:g} > k_p k_v = {bound:g}")
-        ax_e.set_title(verdict + ("" if res.ok else ", diverged"), color="tab:green" if ki < bound else "tab:red",
-                       fontsize=10)
+        title = ("stable: k_i < k_p k_v" if ki < bound else "⚠ marginal: k_i = k_p k_v" if ki == bound else
+                 "⚠ unstable: k_i > k_p k_v")                  # the numbers change with the sliders: in the text
+        ax_e.set_title(title + ("" if res.ok else ", the run diverged (see below)"),
+                       color="tab:green" if ki < bound else "tab:red", fontsize=10)
         last = res.max_error(max(res.t[-1] - 1.0, 0.0))
         return (f"{verdict}{'' if res.ok else '; ' + res.status}; largest root real part {roots.real.max():+.3g} 1/s; "
                 f"max |e| in the last second of the run {last:.3g} rad")
@@ -349,9 +352,11 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         if name == "classical PID" and ki >= kp * kv / J_CLASSICAL:
             notes.append(f"unstable by Routh (4.4.62) with J = M_11 = {J_CLASSICAL:.3g} kg m^2: "
                          f"k_i = {ki:g} >= k_v k_p / J = {kp * kv / J_CLASSICAL:.4g}")
-        if res.ok:
-            return res, notes, notes
-        return res, notes + [res.status], notes + [res.status.split(":")[0]]      # "diverged at t = ..."
+        words = ["unstable by Routh"] if notes else []          # for the title; the numbers are in notes
+        if not res.ok:
+            notes.append(res.status)
+            words.append("the run " + res.status.split(" at t")[0])     # "diverged" or "stopped"
+        return res, notes, words
 
     def draw(k, name, res):
         """Law ``k``'s (0: the first, 1: the compared one) lines and arm; ``res`` None: none."""
@@ -378,8 +383,8 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
                disturbance=0.0, torque_limit=NO_LIMIT):
         plant = dict(omega_n=omega_n, ki=ki, payload=payload, friction=friction, disturbance=disturbance,
                      torque_limit=torque_limit)
-        res, notes, short = run(controller, **plant)
-        other, other_notes, other_short = run(compare_with, **plant) if compare_with != "none" else (None, [], [])
+        res, notes, warn = run(controller, **plant)
+        other, other_notes, other_warn = run(compare_with, **plant) if compare_with != "none" else (None, [], [])
         draw(0, controller, res)
         draw(1, compare_with, other)
         _legend(ax_e, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -395,9 +400,10 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         kp, kv = controllers.critical_gains(omega_n)
         gains = f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})"
         flagged = [f"{name}: {n}" for name, ns in ((controller, notes), (compare_with, other_notes)) for n in ns]
-        brief = [f"{name}: {n}" for name, ns in ((controller, short), (compare_with, other_short)) for n in ns]
-        title = controller + (f" vs {compare_with}" if other is not None else "") + f", {gains}"
-        ax_e.set_title("; ".join(brief) or title, fontsize=9, color="tab:red" if flagged else "black")
+        brief = [f"{name}: {', '.join(ws)}" for name, ws in ((controller, warn), (compare_with, other_warn)) if ws]
+        title = controller + (f" vs {compare_with}" if other is not None else "")    # the sliders' values: in the text
+        ax_e.set_title("⚠ " + "; ".join(brief) + " (see below)" if brief else title, fontsize=9,
+                       color="tab:red" if brief else "black")
 
         def numbers(r):
             later = min(2.0, r.t[-1])
@@ -472,10 +478,10 @@ def puma_dashboard(law, after=0.5):
         figures.fit_limits(ax_e, [0.0, ex.t_final], [res.e[:, :3]])
         figures.fit_limits(ax_t, [0.0, ex.t_final], [res.tau[res.t >= min(after, res.t[-1]), :3]], pad=0.12)
         view.follow(res.t, res.q, desired=hand_d[0][: len(res.t)])
-        ax_e.set_title(f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})" + ("" if res.ok else
-                       f"; {res.status.split(':')[0]}"), fontsize=9, color="black" if res.ok else "tab:red")
+        ax_e.set_title("joints 1-3" if res.ok else "⚠ the run " + res.status.split(" at t")[0] + " (see below)",
+                       fontsize=9, color="black" if res.ok else "tab:red")
         later = min(1.0, res.t[-1])
-        return (f"omega_n = {omega_n:g} rad/s: max |e| (joints 1-3) = {np.abs(res.e[:, :3]).max():.3g} rad, for t >= 1 s "
+        return (f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g}): max |e| (joints 1-3) = {np.abs(res.e[:, :3]).max():.3g} rad, for t >= 1 s "
                 f"{res.max_error(later):.3g} rad; wrist joints 4-6 max |e| = {np.abs(res.e[:, 3:]).max():.2g} rad; "
                 f"peak |tau| = {res.peak_torque():.3g} N m (torque axis drawn from t = {after:g} s)"
                 + ("" if res.ok else f"\n⚠ {res.status}"))

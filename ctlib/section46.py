@@ -119,7 +119,7 @@ def tradeoff_dashboard(law, arm, step):
         ax_e.set_title("")
         if not res.ok:
             why = "step too large for these gains" if not fine else "the run failed"
-            ax_e.set_title(f"{why}: {res.status}"[:90], color="tab:red", fontsize=9)
+            ax_e.set_title(f"⚠ {why} (see below)", color="tab:red", fontsize=9)      # the details: in the text
             return f"{head}\n{why}: {res.status}"
         return (f"{head}\nmax |e| for t >= 1 s = {res.max_error(1.0):.2e} rad; peak |tau| = "
                 f"{res.peak_torque():.4g} N m")

@@ -319,8 +319,10 @@ def test_routh_dashboard_moves_every_slider(arm, ref):
         assert np.allclose(np.sort(re), np.sort(roots.real)) and np.allclose(np.sort(im), np.sort(roots.imag))
         word = "stable" if ki < kp * kv else "unstable"
         assert dash.text.startswith(word + ":"), dash.text
+        title = "stable: k_i < k_p k_v" if ki < kp * kv else "⚠ unstable: k_i > k_p k_v"   # no numbers: those
+        assert ax_e.get_title() in (title, title + ", the run diverged (see below)")      # are in the text
     dash.refresh(kp=100.0, kv=20.0, ki=2000.0)
-    assert dash.text.startswith("marginal")
+    assert dash.text.startswith("marginal") and ax_e.get_title() == "⚠ marginal: k_i = k_p k_v"
     dash.refresh(kp=100.0, kv=20.0, ki=3000.0)
     t, e2 = ax_e.get_lines()[1].get_data()
     assert np.abs(e2[t >= t[-1] - 1]).max() > 10 * np.abs(e2[(t >= 1) & (t <= 2)]).max()
@@ -378,8 +380,12 @@ def test_head_to_head_every_controller_and_slider(arm, ref):
 
 def test_head_to_head_flags_and_limits():
     dash = s44.head_to_head_dashboard(NB_LAWS)
+    ax_e = dash.fig.axes[0]
+    assert ax_e.get_title() == "PD CT vs PD-gravity"              # the title names the laws, the text the gains
+    assert "omega_n = 10 rad/s (k_p = 100, k_v = 20)" in dash.refresh(omega_n=10.0)
     text = dash.refresh(controller="PID CT", ki=2500.0)
     assert "unstable: k_i = 2500 >= k_p k_v = 2000 (Routh, 4.4.42)" in text
+    assert ax_e.get_title() == "⚠ PID CT: unstable by Routh (see below)"
     text = dash.refresh(controller="classical PID", ki=500.0)
     assert "Routh (4.4.62)" in text and "k_v k_p / J = 400.8" in text
     dash.refresh(controller="classical PID", ki=1000.0, omega_n=50.0, torque_limit=35.0)
@@ -390,6 +396,7 @@ def test_head_to_head_flags_and_limits():
     assert sorted(line.get_ydata()[0] for line in limits) == [-35.0, 35.0]
     text = dash.refresh(controller="PID CT", omega_n=2.0, ki=5000.0, torque_limit=200.0)
     assert "diverged at t =" in text and dash.error is None
+    assert ax_e.get_title() == "⚠ PID CT: unstable by Routh, the run diverged (see below)"
 
 
 def test_head_to_head_standard_case_timing():
@@ -510,6 +517,7 @@ def test_puma_dashboard_plots_a_direct_run(puma_setup, puma_law):
     for move in ({}, dict(omega_n=25.0), dict(start_error=0.3), dict(omega_n=3.0)):
         dash.refresh(**move)
         assert dash.error is None, dash.text
+        assert ax_e.get_title() == "joints 1-3" and f"omega_n = {dash.values['omega_n']:g} rad/s (k_p" in dash.text
         direct = puma_direct(puma_setup, **dash.values)
         for i in range(3):
             assert np.allclose(ax_e.get_lines()[i].get_ydata(), direct.e[:, i], atol=1e-9), (move, i)

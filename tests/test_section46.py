@@ -163,8 +163,10 @@ def test_tradeoff_dashboard_says_step_too_large():
     coarse = lambda kp, kv: rk4_step_size(kp, kv, max_steps=3000)     # dt = 1 ms at most
     update, fig, _ = s46.tradeoff_dashboard(pd_computed_torque, ARM, coarse)
     text = update(Qp=1e4, Qv=1e5, R=1e-3)
-    assert "step too large for these gains" in text
-    assert "too large" in fig.axes[1].get_title()
+    assert "step too large for these gains: diverged at t =" in text      # the details in the text
+    assert fig.axes[1].get_title() == "⚠ step too large for these gains (see below)"     # the title constant
+    update(Qp=1e4, Qv=2e5, R=1e-3)
+    assert fig.axes[1].get_title() == "⚠ step too large for these gains (see below)"
 
 
 def test_robustness_dashboard_plots_the_runs_of_each_slider_setting():
