@@ -231,10 +231,12 @@ def figure_runs(runs, what=("e", "tau"), title=None, after=None):
     return fig
 
 
-def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
+def routh_dashboard(pid_law, t_final=10.0, dt=5e-3):
     """PID computed torque with the disturbance of Example 4.4-2; k_p, k_v, k_i sliders (4.4.42).
 
     ``pid_law(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps)`` is the notebook's law, ``p = [k_p, k_v, k_i]``.
+    The RK4 step ``dt`` = 5 ms gives the errors of dt = 1 ms to 0.1 % over the sliders' ranges
+    (the fastest root, -60 1/s, is 0.3 of a step: well inside RK4's stable region).
     Left the joint errors, right the roots of ``s^3 + k_v s^2 + k_p s + k_i``; past ``k_i = k_p k_v``
     the title says "unstable" (the numbers are in the text under the figure).
     Returns a :class:`ctlib.course.dashboards.Dashboard`.
@@ -285,8 +287,8 @@ E_FLOOR = 1e-8
 
 #: The two compared controllers' colours (arm, error and torque lines).
 _COLORS = ("tab:blue", "tab:red")
-#: The arms are drawn every 4th sample (4 ms, a frame's step at 1/10 speed): a quarter of the joint points.
-_ARM_STEP = 4
+#: The arms are drawn every 4 ms (a frame's step at 1/10 speed).
+_ARM_DT = 4e-3
 #: The arm panel's limits (m): the reach a1 + a2 = 2 m, stretched along x and sagging below, as in Example 4.4-1.
 _ARM_XLIM, _ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
 
@@ -303,7 +305,7 @@ def _legend(ax, **kw):
         ax.legend(handles, labels, fontsize=8, **kw)
 
 
-def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
+def head_to_head_dashboard(laws, t_final=10.0, dt=2e-3, after=0.5):
     """The laws of Table 4.4.1 two at a time on Example 4.4-1, as a Dashboard that plays the arms.
 
     ``laws`` maps a label to ``(law, n_state)``, a law of the notebook taking ``p = [k_p, k_v, k_i]``
@@ -313,6 +315,8 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
     top) and the torques (bottom, scaled to t >= ``after`` s), joint 1 solid and joint 2 dashed, in
     each law's colour; right the two arms overlaid at time t (the play button and t (ms)), each
     with its hand's trace, and the desired hand position; time markers on both time plots.
+    The RK4 step ``dt`` = 2 ms gives the max and RMS errors and peak torques of dt = 1 ms to 0.1 %
+    (not where a wound-up integrator spins the arm round); at 5 ms friction makes omega_n = 60 unstable.
     """
     import ipywidgets as widgets
     from matplotlib.figure import Figure
@@ -336,6 +340,7 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
     figures.style(ax_arm, "x (m)", "y (m)", "the arms at time t (x: desired hand position)", legend=None)
     motion = Motion(views[::-1], TimeMarker([ax_e, ax_t]))         # the first law's arm drawn last, on top
     hand_d = [np.zeros((0, 2))]             # the desired hand positions: the same path in every run, so computed once
+    arm_step = max(1, round(_ARM_DT / dt))
 
     def run(name, omega_n, ki, payload, friction, disturbance, torque_limit):
         law, n_state = laws[name]
@@ -372,9 +377,9 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         if res is None:
             views[k].follow(views[0].t, np.full((len(views[0].t), 2), np.nan))
         else:
-            t, q = res.t[::_ARM_STEP], res.q[::_ARM_STEP]
+            t, q = res.t[::arm_step], res.q[::arm_step]
             if k == 0 and len(hand_d[0]) < len(t):
-                hand_d[0] = joint_points(model, res.q_desired[::_ARM_STEP])[:, -1, :2]
+                hand_d[0] = joint_points(model, res.q_desired[::arm_step])[:, -1, :2]
             views[k].follow(t, q, desired=hand_d[0][: len(t)] if k == 0 else None)
 
     first, second = names[0], "PD-gravity" if "PD-gravity" in laws else names[-1]

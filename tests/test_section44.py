@@ -6,6 +6,7 @@ compiled simulator), never against the module's own output.  The laws the
 notebook writes are repeated here as NB_LAWS (same code), so the dashboards
 are tested with what the notebook passes them.
 """
+import inspect
 import math
 import time
 
@@ -310,7 +311,7 @@ def test_routh_dashboard_moves_every_slider(arm, ref):
         dash.refresh(**change)
         assert dash.error is None, dash.text
         kp, kv, ki = (dash.values[k] for k in ("kp", "kv", "ki"))
-        direct = ctlib.simulate(arm, ctl.computed_torque(arm, kp, kv, ki), ref, 10.0, tau_d=[1.0, 1.0])
+        direct = ctlib.simulate(arm, ctl.computed_torque(arm, kp, kv, ki), ref, 10.0, dt=5e-3, tau_d=[1.0, 1.0])
         for i in range(2):
             t, e = ax_e.get_lines()[i].get_data()
             assert np.allclose(e, direct.e[:, i], atol=1e-12), (change, i)
@@ -330,13 +331,13 @@ def test_routh_dashboard_moves_every_slider(arm, ref):
 
 
 def head_to_head_direct(arm, ref, name, omega_n=10.0, ki=500.0, payload=0.0, friction=False,
-                        disturbance=0.0, torque_limit=s44.NO_LIMIT):
+                        disturbance=0.0, torque_limit=s44.NO_LIMIT, dt=2e-3):
     f = 0.1 if friction else 0.0
     plant = arm.with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
     kp, kv = omega_n**2, 2 * omega_n
     law = builtin(name, arm, kp, kv, ki)
     jit = not callable(law) or isinstance(law, Controller)
-    return ctlib.simulate(plant, law, ref, 10.0, tau_d=[disturbance] * 2 if disturbance else None,
+    return ctlib.simulate(plant, law, ref, 10.0, dt=dt, tau_d=[disturbance] * 2 if disturbance else None,
                           tau_max=None if torque_limit >= s44.NO_LIMIT else torque_limit,
                           jit=jit if name != "approximate CT" else False)
 
@@ -376,6 +377,45 @@ def test_head_to_head_every_controller_and_slider(arm, ref):
         dash.refresh(omega_n=10.0, ki=500.0, payload=0.0, friction=False, disturbance=0.0,
                      torque_limit=s44.NO_LIMIT)
     print(f"head-to-head dashboard: {1e3 * np.median(dash.times[1:]):.1f} ms per update")
+
+
+def _step(dashboard):
+    """The RK4 step a dashboard runs at (its ``dt`` default)."""
+    return inspect.signature(dashboard).parameters["dt"].default
+
+
+def _numbers(r, after=2.0):
+    return np.array([r.max_error(), r.max_error(after), r.rms_error(after), r.peak_torque()])
+
+
+def test_routh_dashboard_step_gives_the_numbers_of_1_ms(arm, ref):
+    dt = _step(s44.routh_dashboard)
+    for kp, kv, ki in ((10.0, 2.0, 0.0), (100.0, 20.0, 500.0), (100.0, 20.0, 1800.0), (400.0, 2.0, 500.0),
+                       (400.0, 60.0, 6000.0), (10.0, 60.0, 100.0)):
+        fine, coarse = (ctlib.simulate(arm, ctl.computed_torque(arm, kp, kv, ki), ref, 10.0, dt=h, tau_d=[1.0, 1.0])
+                        for h in (1e-3, dt))
+        assert fine.ok and coarse.ok
+        assert np.allclose(_numbers(coarse, 9.0), _numbers(fine, 9.0), rtol=2e-3), (kp, kv, ki)
+
+
+def test_head_to_head_step_gives_the_numbers_of_1_ms(arm, ref):
+    dt = _step(s44.head_to_head_dashboard)
+    cases = (dict(), dict(omega_n=60.0), dict(omega_n=60.0, friction=True), dict(omega_n=2.0, friction=True),
+             dict(payload=3.0, disturbance=5.0), dict(omega_n=50.0, ki=1000.0, torque_limit=35.0))
+    for name in ("PD CT", "PID CT", "PD-gravity", "classical PD", "classical PID"):
+        for case in cases:
+            fine, coarse = (head_to_head_direct(arm, ref, name, dt=h, **case) for h in (1e-3, dt))
+            assert fine.ok == coarse.ok, (name, case)
+            if fine.ok:
+                assert np.allclose(_numbers(coarse), _numbers(fine), rtol=2e-3, atol=1e-7), (name, case)
+    # what the notebook says after the dashboard (omega_n = 10), at the dashboard's step
+    hand = lambda r, q: motion.joint_points(arm, q)[:, -1, :2]        # noqa: E731
+    r = head_to_head_direct(arm, ref, "PD-gravity", dt=dt)
+    assert np.hypot(*(hand(r, r.q) - hand(r, r.q_desired)).T).max() == pytest.approx(0.17, abs=0.005)  # 17 cm
+    r = head_to_head_direct(arm, ref, "classical PD", dt=dt)
+    assert r.e[r.t >= 2.0, 0].mean() == pytest.approx(0.28, abs=0.005)                         # sags 0.28 rad
+    r = head_to_head_direct(arm, ref, "PID CT", payload=1.0, dt=dt)
+    assert np.hypot(*(hand(r, r.q) - hand(r, r.q_desired)).T)[r.t >= 5.0].max() < 0.02        # within 2 cm
 
 
 def test_head_to_head_flags_and_limits():
@@ -444,7 +484,7 @@ def test_head_to_head_plays_both_arms_as_a_direct_run(arm, ref):
     assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
     for name in ("PD CT", "PD-gravity"):
         direct = head_to_head_direct(arm, ref, name)
-        t, q = direct.t[::4], direct.q[::4]                         # the arms are drawn every 4th sample (4 ms)
+        t, q = direct.t[::2], direct.q[::2]                         # the arms are drawn every 2nd sample (4 ms)
         k = np.searchsorted(t, 2.5, side="right") - 1
         view = _arm_view(dash, name)
         assert np.allclose(view.t, t)
@@ -468,9 +508,9 @@ def test_head_to_head_gain_change_keeps_the_time(arm, ref):
     dash.refresh(omega_n=25.0)
     assert dash.motion.time == pytest.approx(4.0) and dash.clock.value == 4000
     direct = head_to_head_direct(arm, ref, "PD-gravity", omega_n=25.0)
-    k = np.searchsorted(direct.t[::4], 4.0, side="right") - 1
+    k = np.searchsorted(direct.t[::2], 4.0, side="right") - 1
     assert np.allclose(np.array(_arm_view(dash, "PD-gravity").links.get_data()).T,
-                       motion.joint_points(arm, direct.q[::4][k])[:, :2], atol=1e-9)
+                       motion.joint_points(arm, direct.q[::2][k])[:, :2], atol=1e-9)
     assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(4.0)] * 2
 
 
