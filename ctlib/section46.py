@@ -24,7 +24,7 @@ from .course.setups import example, mismatched_arm, planar_arm, sinusoid_441
 from .simulate import simulate
 
 __all__ = ["double_integrator", "phase_margin_formula", "gain_vector", "TRADEOFF_T", "PLOT_POINTS",
-           "ROBUST_T", "tradeoff_dashboard", "robustness_dashboard", "check_4_6_1", "check_4_6_2a",
+           "ROBUST_T", "ROBUST_DT", "tradeoff_dashboard", "robustness_dashboard", "check_4_6_1", "check_4_6_2a",
            "check_4_6_2b"]
 
 
@@ -65,6 +65,14 @@ def gain_vector(kp, kv, n=2):
 TRADEOFF_T = 3.0                 # s, length of the trade-off runs
 PLOT_POINTS = 3000               # a plotted line keeps every k-th sample, k = ceil(K / PLOT_POINTS)
 ROBUST_T = 4.0                   # s, length of the robustness runs (Problem 4.6-2)
+ROBUST_DT = 2e-3                 # s, their RK4 step in the dashboard: the numbers of 1 ms to 0.5 %
+
+
+def _nice_top(x):
+    """The smallest 1, 2 or 5 times a power of ten at or above ``x`` > 0: an axis top that a
+    slider's small steps rarely change (each change costs a full drawing)."""
+    power = 10.0 ** math.floor(math.log10(x))
+    return next(m * power for m in (1, 2, 5, 10) if m * power >= x)
 
 
 def _log_slider(value, lo, hi, name):
@@ -134,7 +142,8 @@ def robustness_dashboard(laws):
     ``laws``: label -> law ``(t, q, qd, q_d, qd_d, qdd_d, p)``, ``p`` =
     :func:`gain_vector`, written on the nominal model.
     ``update(law, payload, friction, kp_hand, kv_hand, Qp, Qv)``: the plant's
-    payload (kg) and friction, hand-picked gains and LQ weights (R = 1); 4 s.
+    payload (kg) and friction, hand-picked gains and LQ weights (R = 1); 4 s
+    in steps of :data:`ROBUST_DT`.
     On the right the two runs' arms move overlaid, in the colours of their
     lines; the cross is the desired hand position.
 
@@ -172,15 +181,17 @@ def robustness_dashboard(laws):
         lines = []
         for j, (key, (kp, kv)) in enumerate((("hand", (kp_hand, kv_hand)),
                                              ("LQ", controllers.lq_gains(Qp, Qv, 1.0)))):
-            res = simulate(plant, laws[law], setup.reference, ROBUST_T, params=gain_vector(kp, kv))
+            res = simulate(plant, laws[law], setup.reference, ROBUST_T, dt=ROBUST_DT, params=gain_vector(kp, kv))
             for ax, data in ((ax_e, res.e), (ax_t, res.tau)):
                 ax.get_lines()[j].set_data(res.t, np.linalg.norm(data, axis=1))
             views[j].follow(res.t, res.q, desired=setup.arm.fk(res.q_desired) if j == 0 else None)
             lines.append(f"{key}: kp = {kp:.4g}, kv = {kv:.4g} (ζ = {kv / (2 * math.sqrt(kp)):.2f}): "
                          f"max |e| for t >= {after:g} s = {res.max_error(after):.3g} rad, peak |tau| = "
                          f"{res.peak_torque():.3g} N m" + ("" if res.ok else f" -- {res.status}"))
-        for ax in (ax_e, ax_t):
-            fit_limits(ax, res.t, [line.get_ydata() for line in ax.get_lines()[:2]])
+        for ax in (ax_e, ax_t):                                   # norms: from 0 to a round top
+            ys = np.concatenate([line.get_ydata() for line in ax.get_lines()[:2]])
+            top = ys[np.isfinite(ys)].max(initial=0.0)
+            ax.set(xlim=(0.0, ROBUST_T), ylim=(0.0, _nice_top(1.05 * top) if top > 0 else 1.0))
         lq = kv_hand**2 >= 2 * kp_hand * (1 - 1e-12)           # inside the LQ family (4.6.15)?
         rel = f"kv^2 = {kv_hand**2:.4g} {'>=' if lq else '<'} 2 kp = {2 * kp_hand:.4g}"
         lines.append(f"hand gains: {rel}, so they are LQ gains for some weights" if lq

@@ -187,7 +187,7 @@ def test_robustness_dashboard_plots_the_runs_of_each_slider_setting():
                 ctl = ctlib.controllers.pd_gravity(ARM, kp, kv)
             else:
                 ctl = ctlib.controllers.approximate_computed_torque(ARM, kp, kv)
-            direct = ctlib.simulate(plant, ctl, REF, s46.ROBUST_T)
+            direct = ctlib.simulate(plant, ctl, REF, s46.ROBUST_T, dt=s46.ROBUST_DT)
             np.testing.assert_allclose(ax_e.get_lines()[j].get_ydata(),
                                        np.linalg.norm(direct.e, axis=1), atol=1e-9)
             np.testing.assert_allclose(ax_t.get_lines()[j].get_ydata(),
@@ -195,6 +195,24 @@ def test_robustness_dashboard_plots_the_runs_of_each_slider_setting():
     assert "not LQ gains for any weights: kv^2 = 36 < 2 kp = 200" in update()
     assert "LQ gains for some weights" in update(kp_hand=100.0, kv_hand=20.0)
     assert "Qp =" not in update(kp_hand=625.0, kv_hand=50.0)     # no weights handed out (4.6-2a)
+
+
+@pytest.mark.parametrize("law", ["PD-gravity", "approximate CT"])
+def test_robustness_dashboard_step_gives_the_numbers_of_1_ms(law):
+    """ROBUST_DT against 1 ms over the sliders' ranges: max |e| for t >= 2 s and peak |tau| to 0.5 %."""
+    gains = [(kp, kv) for kp in (10.0, 100.0, 2500.0) for kv in (0.5, 6.0, 100.0)]
+    gains += [lq_gains(Qp, Qv, 1.0) for Qp in (10.0, 1e4, 1e8) for Qv in (0.0, 2000.0)]
+    builtin = (ctlib.controllers.pd_gravity if law == "PD-gravity" else
+               ctlib.controllers.approximate_computed_torque)
+    for payload, friction in ((0.0, 0.0), (1.0, 0.1), (3.0, 1.0), (0.0, 1.0)):
+        plant = setups.mismatched_arm(payload, friction)
+        for kp, kv in gains:
+            fine, coarse = (ctlib.simulate(plant, builtin(ARM, kp, kv), REF, s46.ROBUST_T, dt=dt)
+                            for dt in (1e-3, s46.ROBUST_DT))
+            assert fine.ok and coarse.ok
+            np.testing.assert_allclose([coarse.max_error(2.0), coarse.peak_torque()],
+                                       [fine.max_error(2.0), fine.peak_torque()], rtol=5e-3, atol=1e-6,
+                                       err_msg=f"{payload, friction, kp, kv}")
 
 
 def links_of(q, a1=1.0, a2=1.0):
@@ -220,7 +238,7 @@ def test_robustness_dashboard_plays_both_arms_on_the_plant():
     assert dash.frames == frames + 1 and dash.full_draws == full          # a frame, no full drawing
     plant = setups.mismatched_arm(2.0, 0.1)
     kp_lq, kv_lq = lq_gains(1e4, 0.0, 1.0)
-    runs = [ctlib.simulate(plant, ctlib.controllers.pd_gravity(ARM, kp, kv), REF, s46.ROBUST_T)
+    runs = [ctlib.simulate(plant, ctlib.controllers.pd_gravity(ARM, kp, kv), REF, s46.ROBUST_T, dt=s46.ROBUST_DT)
             for kp, kv in ((400.0, 6.0), (kp_lq, kv_lq))]
     for view, run in zip(motion.views, runs):
         k = np.searchsorted(run.t, 2.345, side="right") - 1
@@ -235,7 +253,7 @@ def test_robustness_dashboard_plays_both_arms_on_the_plant():
     dash.refresh(payload=0.0)                                    # a new plant: the same instant
     assert motion.time == pytest.approx(2.345) and dash.clock.value == 2345
     light = ctlib.simulate(setups.mismatched_arm(0.0, 0.1), ctlib.controllers.pd_gravity(ARM, 400.0, 6.0),
-                           REF, s46.ROBUST_T)
+                           REF, s46.ROBUST_T, dt=s46.ROBUST_DT)
     np.testing.assert_allclose(np.column_stack(motion.views[0].links.get_data()), links_of(light.q[k]),
                                atol=1e-9)
 
