@@ -460,7 +460,7 @@ def puma_dashboard(law, after=0.5):
     ax_arm.set(xticks=ticks, yticks=ticks, zticks=ticks)
     ax_arm.set_box_aspect((1.0, 1.0, 1.0))
     ax_arm.view_init(elev=25.0, azim=-60.0)
-    ax_arm.legend(loc="upper left", fontsize=8)
+    ax_arm.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=8)   # outside: not redrawn at each move
     e_lines = [ax_e.plot([], [], ls, lw=lw, label=f"joint {i + 1}")[0]      # styles that show lines on top
                for i, (ls, lw) in enumerate((("-", 3.0), ("--", 1.8), (":", 1.5)))]      # of each other
     t_lines = [ax_t.plot([], [], lw=1.1, label=f"joint {i + 1}")[0] for i in range(3)]
