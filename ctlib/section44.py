@@ -235,8 +235,8 @@ def routh_dashboard(pid_law, t_final=10.0, dt=5e-3):
     """PID computed torque with the disturbance of Example 4.4-2; k_p, k_v, k_i sliders (4.4.42).
 
     ``pid_law(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps)`` is the notebook's law, ``p = [k_p, k_v, k_i]``.
-    The RK4 step ``dt`` = 5 ms gives the errors of dt = 1 ms to 0.1 % over the sliders' ranges
-    (the fastest root, -60 1/s, is 0.3 of a step: well inside RK4's stable region).
+    The RK4 step ``dt`` = 5 ms gives the errors of dt = 1 ms to 0.2 % over the sliders' ranges
+    (the fastest root, about -60 1/s, times dt is 0.3: well inside RK4's stable region, 2.8).
     Left the joint errors, right the roots of ``s^3 + k_v s^2 + k_p s + k_i``; past ``k_i = k_p k_v``
     the title says "unstable" (the numbers are in the text under the figure).
     Returns a :class:`ctlib.course.dashboards.Dashboard`.
@@ -315,7 +315,7 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=2e-3, after=0.5):
     top) and the torques (bottom, scaled to t >= ``after`` s), joint 1 solid and joint 2 dashed, in
     each law's colour; right the two arms overlaid at time t (the play button and t (ms)), each
     with its hand's trace, and the desired hand position; time markers on both time plots.
-    The RK4 step ``dt`` = 2 ms gives the max and RMS errors and peak torques of dt = 1 ms to 0.1 %
+    The RK4 step ``dt`` = 2 ms gives the max and RMS errors and peak torques of dt = 1 ms to 0.2 %
     (not where a wound-up integrator spins the arm round); at 5 ms friction makes omega_n = 60 unstable.
     """
     import ipywidgets as widgets
