@@ -287,8 +287,8 @@ E_FLOOR = 1e-8
 
 #: The two compared controllers' colours (arm, error and torque lines).
 _COLORS = ("tab:blue", "tab:red")
-#: The arms are drawn every 4 ms (a frame's step at 1/10 speed).
-_ARM_DT = 4e-3
+#: Lines and arms are drawn every 4 ms: a frame's step at 1/10 speed, 5 samples per pixel of a 10 s axis.
+_DRAW_DT = 4e-3
 #: The arm panel's limits (m): the reach a1 + a2 = 2 m, stretched along x and sagging below, as in Example 4.4-1.
 _ARM_XLIM, _ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
 
@@ -314,7 +314,8 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=2e-3, after=0.5):
     of Problem 4.4-6, a disturbance (N m per joint), a torque limit (200: none).  Left |e_i| (log,
     top) and the torques (bottom, scaled to t >= ``after`` s), joint 1 solid and joint 2 dashed, in
     each law's colour; right the two arms overlaid at time t (the play button and t (ms)), each
-    with its hand's trace, and the desired hand position; time markers on both time plots.
+    with its hand's trace, and the desired hand position; time markers on both time plots.  Lines
+    and arms show the runs every 4 ms (the numbers in the text use every step).
     The RK4 step ``dt`` = 2 ms gives the max and RMS errors and peak torques of dt = 1 ms to 0.2 %
     (not where a wound-up integrator spins the arm round); at 5 ms friction makes omega_n = 60 unstable.
     """
@@ -340,7 +341,7 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=2e-3, after=0.5):
     figures.style(ax_arm, "x (m)", "y (m)", "the arms at time t (x: desired hand position)", legend=None)
     motion = Motion(views[::-1], TimeMarker([ax_e, ax_t]))         # the first law's arm drawn last, on top
     hand_d = [np.zeros((0, 2))]             # the desired hand positions: the same path in every run, so computed once
-    arm_step = max(1, round(_ARM_DT / dt))
+    step = max(1, round(_DRAW_DT / dt))         # the samples drawn: every step-th
 
     def run(name, omega_n, ki, payload, friction, disturbance, torque_limit):
         law, n_state = laws[name]
@@ -370,16 +371,16 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=2e-3, after=0.5):
                 e_lines[k][i].set_data([], [])
                 t_lines[k][i].set_data([], [])
             else:
-                e_lines[k][i].set_data(res.t, np.maximum(np.abs(res.e[:, i]), E_FLOOR))
-                t_lines[k][i].set_data(res.t, res.tau[:, i])
+                e_lines[k][i].set_data(res.t[::step], np.maximum(np.abs(res.e[::step, i]), E_FLOOR))
+                t_lines[k][i].set_data(res.t[::step], res.tau[::step, i])
             e_lines[k][i].set_label("_" if res is None else f"{name}: joint {i + 1}")
         views[k].links.set_label("_" if res is None else name)
         if res is None:
             views[k].follow(views[0].t, np.full((len(views[0].t), 2), np.nan))
         else:
-            t, q = res.t[::arm_step], res.q[::arm_step]
+            t, q = res.t[::step], res.q[::step]
             if k == 0 and len(hand_d[0]) < len(t):
-                hand_d[0] = joint_points(model, res.q_desired[::arm_step])[:, -1, :2]
+                hand_d[0] = joint_points(model, res.q_desired[::step])[:, -1, :2]
             views[k].follow(t, q, desired=hand_d[0][: len(t)] if k == 0 else None)
 
     first, second = names[0], "PD-gravity" if "PD-gravity" in laws else names[-1]

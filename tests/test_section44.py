@@ -342,13 +342,17 @@ def head_to_head_direct(arm, ref, name, omega_n=10.0, ki=500.0, payload=0.0, fri
                           jit=jit if name != "approximate CT" else False)
 
 
+#: The head-to-head draws every DRAWN-th sample of its runs (lines and arms: every 4 ms).
+DRAWN = 2
+
+
 def _check_plotted(dash, direct, after=0.5):
     ax_e, ax_t = dash.fig.axes[:2]
     for i in range(2):
         _, e = ax_e.get_lines()[i].get_data()
         _, tau = ax_t.get_lines()[i].get_data()
-        assert np.allclose(e, np.maximum(np.abs(direct.e[:, i]), s44.E_FLOOR), rtol=1e-7, atol=1e-12)
-        assert np.allclose(tau, direct.tau[:, i], rtol=1e-7, atol=1e-9)
+        assert np.allclose(e, np.maximum(np.abs(direct.e[::DRAWN, i]), s44.E_FLOOR), rtol=1e-7, atol=1e-12)
+        assert np.allclose(tau, direct.tau[::DRAWN, i], rtol=1e-7, atol=1e-9)
     lo, hi = ax_t.get_ylim()
     late = direct.tau[direct.t >= after]
     assert lo <= late.min() and hi >= late.max()              # every later torque is on the axis
@@ -400,6 +404,7 @@ def test_routh_dashboard_step_gives_the_numbers_of_1_ms(arm, ref):
 
 def test_head_to_head_step_gives_the_numbers_of_1_ms(arm, ref):
     dt = _step(s44.head_to_head_dashboard)
+    assert DRAWN * dt == pytest.approx(4e-3)                 # lines and arms drawn every 4 ms
     cases = (dict(), dict(omega_n=60.0), dict(omega_n=60.0, friction=True), dict(omega_n=2.0, friction=True),
              dict(payload=3.0, disturbance=5.0), dict(omega_n=50.0, ki=1000.0, torque_limit=35.0))
     for name in ("PD CT", "PID CT", "PD-gravity", "classical PD", "classical PID"):
@@ -464,9 +469,9 @@ def test_head_to_head_compares_two_laws(arm, ref):
         values = {k: v for k, v in dash.values.items() if k not in ("controller", "compare_with")}
         direct = head_to_head_direct(arm, ref, dash.values["compare_with"], **values)
         for i in range(2):                                       # the compared law's lines: 2 and 3
-            assert np.allclose(ax_e.get_lines()[2 + i].get_ydata(), np.maximum(np.abs(direct.e[:, i]), s44.E_FLOOR),
+            assert np.allclose(ax_e.get_lines()[2 + i].get_ydata(), np.maximum(np.abs(direct.e[::DRAWN, i]), s44.E_FLOOR),
                                rtol=1e-7, atol=1e-12)
-            assert np.allclose(ax_t.get_lines()[2 + i].get_ydata(), direct.tau[:, i], rtol=1e-7, atol=1e-9)
+            assert np.allclose(ax_t.get_lines()[2 + i].get_ydata(), direct.tau[::DRAWN, i], rtol=1e-7, atol=1e-9)
         labels = [t.get_text() for t in dash.fig.axes[2].get_legend().get_texts()]
         assert labels == [dash.values["controller"], dash.values["compare_with"]]      # the arms' legend
     dash.refresh(compare_with="none", payload=0.0)
@@ -484,7 +489,7 @@ def test_head_to_head_plays_both_arms_as_a_direct_run(arm, ref):
     assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
     for name in ("PD CT", "PD-gravity"):
         direct = head_to_head_direct(arm, ref, name)
-        t, q = direct.t[::2], direct.q[::2]                         # the arms are drawn every 2nd sample (4 ms)
+        t, q = direct.t[::DRAWN], direct.q[::DRAWN]
         k = np.searchsorted(t, 2.5, side="right") - 1
         view = _arm_view(dash, name)
         assert np.allclose(view.t, t)
@@ -508,9 +513,9 @@ def test_head_to_head_gain_change_keeps_the_time(arm, ref):
     dash.refresh(omega_n=25.0)
     assert dash.motion.time == pytest.approx(4.0) and dash.clock.value == 4000
     direct = head_to_head_direct(arm, ref, "PD-gravity", omega_n=25.0)
-    k = np.searchsorted(direct.t[::2], 4.0, side="right") - 1
+    k = np.searchsorted(direct.t[::DRAWN], 4.0, side="right") - 1
     assert np.allclose(np.array(_arm_view(dash, "PD-gravity").links.get_data()).T,
-                       motion.joint_points(arm, direct.q[::2][k])[:, :2], atol=1e-9)
+                       motion.joint_points(arm, direct.q[::DRAWN][k])[:, :2], atol=1e-9)
     assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(4.0)] * 2
 
 
