@@ -287,8 +287,8 @@ E_FLOOR = 1e-8
 
 #: The two compared controllers' colours (arm, error and torque lines).
 _COLORS = ("tab:blue", "tab:red")
-#: Lines and arms are drawn every 4 ms: a frame's step at 1/10 speed, 5 samples per pixel of a 10 s axis.
-_DRAW_DT = 4e-3
+#: Lines and arms are drawn every 5 ms (2 steps): 4 samples per pixel of a 10 s axis; a frame steps 4 ms at 1/10 speed.
+_DRAW_DT = 5e-3
 #: The arm panel's limits (m): the reach a1 + a2 = 2 m, stretched along x and sagging below, as in Example 4.4-1.
 _ARM_XLIM, _ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
 
@@ -305,7 +305,7 @@ def _legend(ax, **kw):
         ax.legend(handles, labels, fontsize=8, **kw)
 
 
-def head_to_head_dashboard(laws, t_final=10.0, dt=2e-3, after=0.5):
+def head_to_head_dashboard(laws, t_final=10.0, dt=2.5e-3, after=0.5):
     """The laws of Table 4.4.1 two at a time on Example 4.4-1, as a Dashboard that plays the arms.
 
     ``laws`` maps a label to ``(law, n_state)``, a law of the notebook taking ``p = [k_p, k_v, k_i]``
@@ -315,8 +315,8 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=2e-3, after=0.5):
     top) and the torques (bottom, scaled to t >= ``after`` s), joint 1 solid and joint 2 dashed, in
     each law's colour; right the two arms overlaid at time t (the play button and t (ms)), each
     with its hand's trace, and the desired hand position; time markers on both time plots.  Lines
-    and arms show the runs every 4 ms (the numbers in the text use every step).
-    The RK4 step ``dt`` = 2 ms gives the max and RMS errors and peak torques of dt = 1 ms to 0.2 %
+    and arms show the runs every 5 ms (the numbers in the text use every step).
+    The RK4 step ``dt`` = 2.5 ms gives the max and RMS errors and peak torques of dt = 1 ms to 0.2 %
     (not where a wound-up integrator spins the arm round); at 5 ms friction makes omega_n = 60 unstable.
     """
     import ipywidgets as widgets

@@ -331,7 +331,7 @@ def test_routh_dashboard_moves_every_slider(arm, ref):
 
 
 def head_to_head_direct(arm, ref, name, omega_n=10.0, ki=500.0, payload=0.0, friction=False,
-                        disturbance=0.0, torque_limit=s44.NO_LIMIT, dt=2e-3):
+                        disturbance=0.0, torque_limit=s44.NO_LIMIT, dt=2.5e-3):
     f = 0.1 if friction else 0.0
     plant = arm.with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
     kp, kv = omega_n**2, 2 * omega_n
@@ -342,7 +342,7 @@ def head_to_head_direct(arm, ref, name, omega_n=10.0, ki=500.0, payload=0.0, fri
                           jit=jit if name != "approximate CT" else False)
 
 
-#: The head-to-head draws every DRAWN-th sample of its runs (lines and arms: every 4 ms).
+#: The head-to-head draws every DRAWN-th sample of its runs (lines and arms: every 5 ms).
 DRAWN = 2
 
 
@@ -404,7 +404,7 @@ def test_routh_dashboard_step_gives_the_numbers_of_1_ms(arm, ref):
 
 def test_head_to_head_step_gives_the_numbers_of_1_ms(arm, ref):
     dt = _step(s44.head_to_head_dashboard)
-    assert DRAWN * dt == pytest.approx(4e-3)                 # lines and arms drawn every 4 ms
+    assert DRAWN * dt == pytest.approx(5e-3)                 # lines and arms drawn every 5 ms
     cases = (dict(), dict(omega_n=60.0), dict(omega_n=60.0, friction=True), dict(omega_n=2.0, friction=True),
              dict(payload=3.0, disturbance=5.0), dict(omega_n=50.0, ki=1000.0, torque_limit=35.0))
     for name in ("PD CT", "PID CT", "PD-gravity", "classical PD", "classical PID"):
