@@ -231,12 +231,15 @@ def figure_runs(runs, what=("e", "tau"), title=None, after=None):
     return fig
 
 
-def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
+def routh_dashboard(pid_law, t_final=10.0, dt=5e-3):
     """PID computed torque with the disturbance of Example 4.4-2; k_p, k_v, k_i sliders (4.4.42).
 
     ``pid_law(t, q, qd, q_d, qd_d, qdd_d, p, eps, deps)`` is the notebook's law, ``p = [k_p, k_v, k_i]``.
+    The RK4 step ``dt`` = 5 ms gives the errors of dt = 1 ms to 0.2 % over the sliders' ranges
+    (the fastest root, about -60 1/s, times dt is 0.3: well inside RK4's stable region, 2.8).
     Left the joint errors, right the roots of ``s^3 + k_v s^2 + k_p s + k_i``; past ``k_i = k_p k_v``
-    the title says "unstable".  Returns a :class:`ctlib.course.dashboards.Dashboard`.
+    the title says "unstable" (the numbers are in the text under the figure).
+    Returns a :class:`ctlib.course.dashboards.Dashboard`.
     """
     ex = example("4.4-2")                               # the arm, path, gains and tau_d of Example 4.4-2
     fig, (ax_e, ax_r) = figures.new_figure(1, 2, width=10.0, height_per_row=3.4, sharex=False)
@@ -261,8 +264,10 @@ def routh_dashboard(pid_law, t_final=10.0, dt=1e-3):
         verdict = (f"stable: k_i = {ki:g} < k_p k_v = {bound:g}" if ki < bound else
                    f"marginal: k_i = k_p k_v = {bound:g} (roots on the imaginary axis)" if ki == bound else
                    f"unstable: k_i = {ki:g} > k_p k_v = {bound:g}")
-        ax_e.set_title(verdict + ("" if res.ok else ", diverged"), color="tab:green" if ki < bound else "tab:red",
-                       fontsize=10)
+        title = ("stable: k_i < k_p k_v" if ki < bound else "⚠ marginal: k_i = k_p k_v" if ki == bound else
+                 "⚠ unstable: k_i > k_p k_v")                  # the numbers change with the sliders: in the text
+        ax_e.set_title(title + ("" if res.ok else ", the run diverged (see below)"),
+                       color="tab:green" if ki < bound else "tab:red", fontsize=10)
         last = res.max_error(max(res.t[-1] - 1.0, 0.0))
         return (f"{verdict}{'' if res.ok else '; ' + res.status}; largest root real part {roots.real.max():+.3g} 1/s; "
                 f"max |e| in the last second of the run {last:.3g} rad")
@@ -282,8 +287,8 @@ E_FLOOR = 1e-8
 
 #: The two compared controllers' colours (arm, error and torque lines).
 _COLORS = ("tab:blue", "tab:red")
-#: The arms are drawn every 4th sample (4 ms, a frame's step at 1/10 speed): a quarter of the joint points.
-_ARM_STEP = 4
+#: Lines and arms are drawn every 5 ms (2 steps): 4 samples per pixel of a 10 s axis; a frame steps 4 ms at 1/10 speed.
+_DRAW_DT = 5e-3
 #: The arm panel's limits (m): the reach a1 + a2 = 2 m, stretched along x and sagging below, as in Example 4.4-1.
 _ARM_XLIM, _ARM_YLIM = (-0.3, 2.2), (-1.4, 0.8)
 
@@ -300,7 +305,7 @@ def _legend(ax, **kw):
         ax.legend(handles, labels, fontsize=8, **kw)
 
 
-def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
+def head_to_head_dashboard(laws, t_final=10.0, dt=2.5e-3, after=0.5):
     """The laws of Table 4.4.1 two at a time on Example 4.4-1, as a Dashboard that plays the arms.
 
     ``laws`` maps a label to ``(law, n_state)``, a law of the notebook taking ``p = [k_p, k_v, k_i]``
@@ -309,7 +314,10 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
     of Problem 4.4-6, a disturbance (N m per joint), a torque limit (200: none).  Left |e_i| (log,
     top) and the torques (bottom, scaled to t >= ``after`` s), joint 1 solid and joint 2 dashed, in
     each law's colour; right the two arms overlaid at time t (the play button and t (ms)), each
-    with its hand's trace, and the desired hand position; time markers on both time plots.
+    with its hand's trace, and the desired hand position; time markers on both time plots.  Lines
+    and arms show the runs every 5 ms (the numbers in the text use every step).
+    The RK4 step ``dt`` = 2.5 ms gives the max and RMS errors and peak torques of dt = 1 ms to 0.2 %
+    (not where a wound-up integrator spins the arm round); at 5 ms friction makes omega_n = 60 unstable.
     """
     import ipywidgets as widgets
     from matplotlib.figure import Figure
@@ -333,6 +341,7 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
     figures.style(ax_arm, "x (m)", "y (m)", "the arms at time t (x: desired hand position)", legend=None)
     motion = Motion(views[::-1], TimeMarker([ax_e, ax_t]))         # the first law's arm drawn last, on top
     hand_d = [np.zeros((0, 2))]             # the desired hand positions: the same path in every run, so computed once
+    step = max(1, round(_DRAW_DT / dt))         # the samples drawn: every step-th
 
     def run(name, omega_n, ki, payload, friction, disturbance, torque_limit):
         law, n_state = laws[name]
@@ -349,9 +358,11 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         if name == "classical PID" and ki >= kp * kv / J_CLASSICAL:
             notes.append(f"unstable by Routh (4.4.62) with J = M_11 = {J_CLASSICAL:.3g} kg m^2: "
                          f"k_i = {ki:g} >= k_v k_p / J = {kp * kv / J_CLASSICAL:.4g}")
-        if res.ok:
-            return res, notes, notes
-        return res, notes + [res.status], notes + [res.status.split(":")[0]]      # "diverged at t = ..."
+        words = ["unstable by Routh"] if notes else []          # for the title; the numbers are in notes
+        if not res.ok:
+            notes.append(res.status)
+            words.append("the run " + res.status.split(" at t")[0])     # "diverged" or "stopped"
+        return res, notes, words
 
     def draw(k, name, res):
         """Law ``k``'s (0: the first, 1: the compared one) lines and arm; ``res`` None: none."""
@@ -360,16 +371,16 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
                 e_lines[k][i].set_data([], [])
                 t_lines[k][i].set_data([], [])
             else:
-                e_lines[k][i].set_data(res.t, np.maximum(np.abs(res.e[:, i]), E_FLOOR))
-                t_lines[k][i].set_data(res.t, res.tau[:, i])
+                e_lines[k][i].set_data(res.t[::step], np.maximum(np.abs(res.e[::step, i]), E_FLOOR))
+                t_lines[k][i].set_data(res.t[::step], res.tau[::step, i])
             e_lines[k][i].set_label("_" if res is None else f"{name}: joint {i + 1}")
         views[k].links.set_label("_" if res is None else name)
         if res is None:
             views[k].follow(views[0].t, np.full((len(views[0].t), 2), np.nan))
         else:
-            t, q = res.t[::_ARM_STEP], res.q[::_ARM_STEP]
+            t, q = res.t[::step], res.q[::step]
             if k == 0 and len(hand_d[0]) < len(t):
-                hand_d[0] = joint_points(model, res.q_desired[::_ARM_STEP])[:, -1, :2]
+                hand_d[0] = joint_points(model, res.q_desired[::step])[:, -1, :2]
             views[k].follow(t, q, desired=hand_d[0][: len(t)] if k == 0 else None)
 
     first, second = names[0], "PD-gravity" if "PD-gravity" in laws else names[-1]
@@ -378,8 +389,8 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
                disturbance=0.0, torque_limit=NO_LIMIT):
         plant = dict(omega_n=omega_n, ki=ki, payload=payload, friction=friction, disturbance=disturbance,
                      torque_limit=torque_limit)
-        res, notes, short = run(controller, **plant)
-        other, other_notes, other_short = run(compare_with, **plant) if compare_with != "none" else (None, [], [])
+        res, notes, warn = run(controller, **plant)
+        other, other_notes, other_warn = run(compare_with, **plant) if compare_with != "none" else (None, [], [])
         draw(0, controller, res)
         draw(1, compare_with, other)
         _legend(ax_e, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -395,9 +406,10 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=1e-3, after=0.5):
         kp, kv = controllers.critical_gains(omega_n)
         gains = f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})"
         flagged = [f"{name}: {n}" for name, ns in ((controller, notes), (compare_with, other_notes)) for n in ns]
-        brief = [f"{name}: {n}" for name, ns in ((controller, short), (compare_with, other_short)) for n in ns]
-        title = controller + (f" vs {compare_with}" if other is not None else "") + f", {gains}"
-        ax_e.set_title("; ".join(brief) or title, fontsize=9, color="tab:red" if flagged else "black")
+        brief = [f"{name}: {', '.join(ws)}" for name, ws in ((controller, warn), (compare_with, other_warn)) if ws]
+        title = controller + (f" vs {compare_with}" if other is not None else "")    # the sliders' values: in the text
+        ax_e.set_title("⚠ " + "; ".join(brief) + " (see below)" if brief else title, fontsize=9,
+                       color="tab:red" if brief else "black")
 
         def numbers(r):
             later = min(2.0, r.t[-1])
@@ -449,7 +461,7 @@ def puma_dashboard(law, after=0.5):
     ax_arm.set(xticks=ticks, yticks=ticks, zticks=ticks)
     ax_arm.set_box_aspect((1.0, 1.0, 1.0))
     ax_arm.view_init(elev=25.0, azim=-60.0)
-    ax_arm.legend(loc="upper left", fontsize=8)
+    ax_arm.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=8)   # outside: not redrawn at each move
     e_lines = [ax_e.plot([], [], ls, lw=lw, label=f"joint {i + 1}")[0]      # styles that show lines on top
                for i, (ls, lw) in enumerate((("-", 3.0), ("--", 1.8), (":", 1.5)))]      # of each other
     t_lines = [ax_t.plot([], [], lw=1.1, label=f"joint {i + 1}")[0] for i in range(3)]
@@ -472,10 +484,10 @@ def puma_dashboard(law, after=0.5):
         figures.fit_limits(ax_e, [0.0, ex.t_final], [res.e[:, :3]])
         figures.fit_limits(ax_t, [0.0, ex.t_final], [res.tau[res.t >= min(after, res.t[-1]), :3]], pad=0.12)
         view.follow(res.t, res.q, desired=hand_d[0][: len(res.t)])
-        ax_e.set_title(f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g})" + ("" if res.ok else
-                       f"; {res.status.split(':')[0]}"), fontsize=9, color="black" if res.ok else "tab:red")
+        ax_e.set_title("joints 1-3" if res.ok else "⚠ the run " + res.status.split(" at t")[0] + " (see below)",
+                       fontsize=9, color="black" if res.ok else "tab:red")
         later = min(1.0, res.t[-1])
-        return (f"omega_n = {omega_n:g} rad/s: max |e| (joints 1-3) = {np.abs(res.e[:, :3]).max():.3g} rad, for t >= 1 s "
+        return (f"omega_n = {omega_n:g} rad/s (k_p = {kp:g}, k_v = {kv:g}): max |e| (joints 1-3) = {np.abs(res.e[:, :3]).max():.3g} rad, for t >= 1 s "
                 f"{res.max_error(later):.3g} rad; wrist joints 4-6 max |e| = {np.abs(res.e[:, 3:]).max():.2g} rad; "
                 f"peak |tau| = {res.peak_torque():.3g} N m (torque axis drawn from t = {after:g} s)"
                 + ("" if res.ok else f"\n⚠ {res.status}"))

@@ -6,6 +6,7 @@ compiled simulator), never against the module's own output.  The laws the
 notebook writes are repeated here as NB_LAWS (same code), so the dashboards
 are tested with what the notebook passes them.
 """
+import inspect
 import math
 import time
 
@@ -310,7 +311,7 @@ def test_routh_dashboard_moves_every_slider(arm, ref):
         dash.refresh(**change)
         assert dash.error is None, dash.text
         kp, kv, ki = (dash.values[k] for k in ("kp", "kv", "ki"))
-        direct = ctlib.simulate(arm, ctl.computed_torque(arm, kp, kv, ki), ref, 10.0, tau_d=[1.0, 1.0])
+        direct = ctlib.simulate(arm, ctl.computed_torque(arm, kp, kv, ki), ref, 10.0, dt=5e-3, tau_d=[1.0, 1.0])
         for i in range(2):
             t, e = ax_e.get_lines()[i].get_data()
             assert np.allclose(e, direct.e[:, i], atol=1e-12), (change, i)
@@ -319,8 +320,10 @@ def test_routh_dashboard_moves_every_slider(arm, ref):
         assert np.allclose(np.sort(re), np.sort(roots.real)) and np.allclose(np.sort(im), np.sort(roots.imag))
         word = "stable" if ki < kp * kv else "unstable"
         assert dash.text.startswith(word + ":"), dash.text
+        title = "stable: k_i < k_p k_v" if ki < kp * kv else "⚠ unstable: k_i > k_p k_v"   # no numbers: those
+        assert ax_e.get_title() in (title, title + ", the run diverged (see below)")      # are in the text
     dash.refresh(kp=100.0, kv=20.0, ki=2000.0)
-    assert dash.text.startswith("marginal")
+    assert dash.text.startswith("marginal") and ax_e.get_title() == "⚠ marginal: k_i = k_p k_v"
     dash.refresh(kp=100.0, kv=20.0, ki=3000.0)
     t, e2 = ax_e.get_lines()[1].get_data()
     assert np.abs(e2[t >= t[-1] - 1]).max() > 10 * np.abs(e2[(t >= 1) & (t <= 2)]).max()
@@ -328,15 +331,19 @@ def test_routh_dashboard_moves_every_slider(arm, ref):
 
 
 def head_to_head_direct(arm, ref, name, omega_n=10.0, ki=500.0, payload=0.0, friction=False,
-                        disturbance=0.0, torque_limit=s44.NO_LIMIT):
+                        disturbance=0.0, torque_limit=s44.NO_LIMIT, dt=2.5e-3):
     f = 0.1 if friction else 0.0
     plant = arm.with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
     kp, kv = omega_n**2, 2 * omega_n
     law = builtin(name, arm, kp, kv, ki)
     jit = not callable(law) or isinstance(law, Controller)
-    return ctlib.simulate(plant, law, ref, 10.0, tau_d=[disturbance] * 2 if disturbance else None,
+    return ctlib.simulate(plant, law, ref, 10.0, dt=dt, tau_d=[disturbance] * 2 if disturbance else None,
                           tau_max=None if torque_limit >= s44.NO_LIMIT else torque_limit,
                           jit=jit if name != "approximate CT" else False)
+
+
+#: The head-to-head draws every DRAWN-th sample of its runs (lines and arms: every 5 ms).
+DRAWN = 2
 
 
 def _check_plotted(dash, direct, after=0.5):
@@ -344,8 +351,8 @@ def _check_plotted(dash, direct, after=0.5):
     for i in range(2):
         _, e = ax_e.get_lines()[i].get_data()
         _, tau = ax_t.get_lines()[i].get_data()
-        assert np.allclose(e, np.maximum(np.abs(direct.e[:, i]), s44.E_FLOOR), rtol=1e-7, atol=1e-12)
-        assert np.allclose(tau, direct.tau[:, i], rtol=1e-7, atol=1e-9)
+        assert np.allclose(e, np.maximum(np.abs(direct.e[::DRAWN, i]), s44.E_FLOOR), rtol=1e-7, atol=1e-12)
+        assert np.allclose(tau, direct.tau[::DRAWN, i], rtol=1e-7, atol=1e-9)
     lo, hi = ax_t.get_ylim()
     late = direct.tau[direct.t >= after]
     assert lo <= late.min() and hi >= late.max()              # every later torque is on the axis
@@ -376,10 +383,54 @@ def test_head_to_head_every_controller_and_slider(arm, ref):
     print(f"head-to-head dashboard: {1e3 * np.median(dash.times[1:]):.1f} ms per update")
 
 
+def _step(dashboard):
+    """The RK4 step a dashboard runs at (its ``dt`` default)."""
+    return inspect.signature(dashboard).parameters["dt"].default
+
+
+def _numbers(r, after=2.0):
+    return np.array([r.max_error(), r.max_error(after), r.rms_error(after), r.peak_torque()])
+
+
+def test_routh_dashboard_step_gives_the_numbers_of_1_ms(arm, ref):
+    dt = _step(s44.routh_dashboard)
+    for kp, kv, ki in ((10.0, 2.0, 0.0), (100.0, 20.0, 500.0), (100.0, 20.0, 1800.0), (400.0, 2.0, 500.0),
+                       (400.0, 60.0, 6000.0), (10.0, 60.0, 100.0)):
+        fine, coarse = (ctlib.simulate(arm, ctl.computed_torque(arm, kp, kv, ki), ref, 10.0, dt=h, tau_d=[1.0, 1.0])
+                        for h in (1e-3, dt))
+        assert fine.ok and coarse.ok
+        assert np.allclose(_numbers(coarse, 9.0), _numbers(fine, 9.0), rtol=2e-3), (kp, kv, ki)
+
+
+def test_head_to_head_step_gives_the_numbers_of_1_ms(arm, ref):
+    dt = _step(s44.head_to_head_dashboard)
+    assert DRAWN * dt == pytest.approx(5e-3)                 # lines and arms drawn every 5 ms
+    cases = (dict(), dict(omega_n=60.0), dict(omega_n=60.0, friction=True), dict(omega_n=2.0, friction=True),
+             dict(payload=3.0, disturbance=5.0), dict(omega_n=50.0, ki=1000.0, torque_limit=35.0))
+    for name in ("PD CT", "PID CT", "PD-gravity", "classical PD", "classical PID"):
+        for case in cases:
+            fine, coarse = (head_to_head_direct(arm, ref, name, dt=h, **case) for h in (1e-3, dt))
+            assert fine.ok == coarse.ok, (name, case)
+            if fine.ok:
+                assert np.allclose(_numbers(coarse), _numbers(fine), rtol=2e-3, atol=1e-7), (name, case)
+    # what the notebook says after the dashboard (omega_n = 10), at the dashboard's step
+    hand = lambda r, q: motion.joint_points(arm, q)[:, -1, :2]        # noqa: E731
+    r = head_to_head_direct(arm, ref, "PD-gravity", dt=dt)
+    assert np.hypot(*(hand(r, r.q) - hand(r, r.q_desired)).T).max() == pytest.approx(0.17, abs=0.005)  # 17 cm
+    r = head_to_head_direct(arm, ref, "classical PD", dt=dt)
+    assert r.e[r.t >= 2.0, 0].mean() == pytest.approx(0.28, abs=0.005)                         # sags 0.28 rad
+    r = head_to_head_direct(arm, ref, "PID CT", payload=1.0, dt=dt)
+    assert np.hypot(*(hand(r, r.q) - hand(r, r.q_desired)).T)[r.t >= 5.0].max() < 0.02        # within 2 cm
+
+
 def test_head_to_head_flags_and_limits():
     dash = s44.head_to_head_dashboard(NB_LAWS)
+    ax_e = dash.fig.axes[0]
+    assert ax_e.get_title() == "PD CT vs PD-gravity"              # the title names the laws, the text the gains
+    assert "omega_n = 10 rad/s (k_p = 100, k_v = 20)" in dash.refresh(omega_n=10.0)
     text = dash.refresh(controller="PID CT", ki=2500.0)
     assert "unstable: k_i = 2500 >= k_p k_v = 2000 (Routh, 4.4.42)" in text
+    assert ax_e.get_title() == "⚠ PID CT: unstable by Routh (see below)"
     text = dash.refresh(controller="classical PID", ki=500.0)
     assert "Routh (4.4.62)" in text and "k_v k_p / J = 400.8" in text
     dash.refresh(controller="classical PID", ki=1000.0, omega_n=50.0, torque_limit=35.0)
@@ -390,6 +441,7 @@ def test_head_to_head_flags_and_limits():
     assert sorted(line.get_ydata()[0] for line in limits) == [-35.0, 35.0]
     text = dash.refresh(controller="PID CT", omega_n=2.0, ki=5000.0, torque_limit=200.0)
     assert "diverged at t =" in text and dash.error is None
+    assert ax_e.get_title() == "⚠ PID CT: unstable by Routh, the run diverged (see below)"
 
 
 def test_head_to_head_standard_case_timing():
@@ -417,9 +469,9 @@ def test_head_to_head_compares_two_laws(arm, ref):
         values = {k: v for k, v in dash.values.items() if k not in ("controller", "compare_with")}
         direct = head_to_head_direct(arm, ref, dash.values["compare_with"], **values)
         for i in range(2):                                       # the compared law's lines: 2 and 3
-            assert np.allclose(ax_e.get_lines()[2 + i].get_ydata(), np.maximum(np.abs(direct.e[:, i]), s44.E_FLOOR),
+            assert np.allclose(ax_e.get_lines()[2 + i].get_ydata(), np.maximum(np.abs(direct.e[::DRAWN, i]), s44.E_FLOOR),
                                rtol=1e-7, atol=1e-12)
-            assert np.allclose(ax_t.get_lines()[2 + i].get_ydata(), direct.tau[:, i], rtol=1e-7, atol=1e-9)
+            assert np.allclose(ax_t.get_lines()[2 + i].get_ydata(), direct.tau[::DRAWN, i], rtol=1e-7, atol=1e-9)
         labels = [t.get_text() for t in dash.fig.axes[2].get_legend().get_texts()]
         assert labels == [dash.values["controller"], dash.values["compare_with"]]      # the arms' legend
     dash.refresh(compare_with="none", payload=0.0)
@@ -437,7 +489,7 @@ def test_head_to_head_plays_both_arms_as_a_direct_run(arm, ref):
     assert dash.frames == frames + 1 and (dash.full_draws, dash.blits) == (full, blits)   # a frame, nothing else
     for name in ("PD CT", "PD-gravity"):
         direct = head_to_head_direct(arm, ref, name)
-        t, q = direct.t[::4], direct.q[::4]                         # the arms are drawn every 4th sample (4 ms)
+        t, q = direct.t[::DRAWN], direct.q[::DRAWN]
         k = np.searchsorted(t, 2.5, side="right") - 1
         view = _arm_view(dash, name)
         assert np.allclose(view.t, t)
@@ -461,9 +513,9 @@ def test_head_to_head_gain_change_keeps_the_time(arm, ref):
     dash.refresh(omega_n=25.0)
     assert dash.motion.time == pytest.approx(4.0) and dash.clock.value == 4000
     direct = head_to_head_direct(arm, ref, "PD-gravity", omega_n=25.0)
-    k = np.searchsorted(direct.t[::4], 4.0, side="right") - 1
+    k = np.searchsorted(direct.t[::DRAWN], 4.0, side="right") - 1
     assert np.allclose(np.array(_arm_view(dash, "PD-gravity").links.get_data()).T,
-                       motion.joint_points(arm, direct.q[::4][k])[:, :2], atol=1e-9)
+                       motion.joint_points(arm, direct.q[::DRAWN][k])[:, :2], atol=1e-9)
     assert [line.get_xdata()[0] for line in dash.motion.marker.lines] == [pytest.approx(4.0)] * 2
 
 
@@ -510,6 +562,7 @@ def test_puma_dashboard_plots_a_direct_run(puma_setup, puma_law):
     for move in ({}, dict(omega_n=25.0), dict(start_error=0.3), dict(omega_n=3.0)):
         dash.refresh(**move)
         assert dash.error is None, dash.text
+        assert ax_e.get_title() == "joints 1-3" and f"omega_n = {dash.values['omega_n']:g} rad/s (k_p" in dash.text
         direct = puma_direct(puma_setup, **dash.values)
         for i in range(3):
             assert np.allclose(ax_e.get_lines()[i].get_ydata(), direct.e[:, i], atol=1e-9), (move, i)
