@@ -36,7 +36,9 @@ The contract:
   the arm and the time markers are drawn again for each frame.  A new gain
   re-simulates and carries on from the same time.
 * ``dash.times`` holds the duration of every ``update`` call and
-  ``dash.draw_times`` of every redraw, in seconds; ``dash.full_draws``,
+  ``dash.draw_times`` of every redraw, in seconds (``cpu_times`` and
+  ``draw_cpu_times``: the kernel thread's CPU time for them, which other
+  programs sharing the cores do not lengthen); ``dash.full_draws``,
   ``dash.axes_draws`` (only the axes whose limits changed) and ``dash.blits`` count
   the three kinds of redraw.
 
@@ -129,6 +131,7 @@ class Dashboard:
         self.motion = motion
         self.controls = {name: control(spec, name) for name, spec in controls.items()}
         self.times, self.draw_times, self.render_times, self.frame_times = [], [], [], []
+        self.cpu_times, self.draw_cpu_times = [], []    # the same as CPU time of the kernel's thread
         self.frames = 0
         self.clock = self.play = self.speed = None
         self.history = []
@@ -178,7 +181,7 @@ class Dashboard:
 
     # ------------------------------------------------------------ update
     def _call(self, **params):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         self.error = None
         try:
             self.text = self.update(**params) or ""
@@ -190,6 +193,7 @@ class Dashboard:
             if self.fig.axes:
                 self.fig.axes[0].set_title(f"⚠ {exc}"[:90], color="tab:red", fontsize=9)
         self.times.append(time.perf_counter() - start)
+        self.cpu_times.append(time.thread_time() - cpu)
         self.history.append(dict(params))
         return self.text
 
@@ -266,6 +270,8 @@ class Dashboard:
         drawn = {"n": len(self.history), "values": {k: _jsonable(v) for k, v in self.history[-1].items()},
                  "update_ms": round(1e3 * self.times[-1], 2) if self.times else None,
                  "draw_ms": round(1e3 * self.draw_times[-1], 2) if self.draw_times else None,
+                 "update_cpu_ms": round(1e3 * self.cpu_times[-1], 2) if self.cpu_times else None,
+                 "draw_cpu_ms": round(1e3 * self.draw_cpu_times[-1], 2) if self.draw_cpu_times else None,
                  "full_draws": self.full_draws, "axes_draws": self.axes_draws, "blits": self.blits,
                  "full_reason": self.full_reason}
         if self.motion is not None:
@@ -284,9 +290,10 @@ class Dashboard:
         return buf.getvalue()
 
     def _redraw(self):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         self._draw()
         self.draw_times.append(time.perf_counter() - start)
+        self.draw_cpu_times.append(time.thread_time() - cpu)
 
     def _draw(self, frame=False):
         """Show the figure as it is now: after an update, or (``frame``) only the moving arm."""

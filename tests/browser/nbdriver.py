@@ -318,6 +318,7 @@ class DashboardResult:
     screenshot: Path | None = None
     live: bool = False                            # the figure is an ipympl canvas
     kernel_ms: list = field(default_factory=list)  # update + redraw in the kernel, per move
+    kernel_cpu_ms: list = field(default_factory=list)  # the same, the kernel thread's CPU time
     update_ms: list = field(default_factory=list)  # of which update() (the simulation)
     redraws: str = ""                              # full drawings / axes-only drawings / blits so far
     full_reason: str = ""                          # why the last full drawing was needed
@@ -335,6 +336,7 @@ class DashboardResult:
             "p95_page": stat(self.page_ms, p95),
             "median_wall": stat(self.wall_ms, statistics.median), "max_wall": stat(self.wall_ms, max),
             "median_kernel": stat(self.kernel_ms, statistics.median),
+            "median_kernel_cpu": stat(self.kernel_cpu_ms, statistics.median),
             "median_update": stat(self.update_ms, statistics.median),
             "fps": f"{self.drag['fps']:.1f}" if self.drag.get("fps") else "-",
         }
@@ -575,6 +577,8 @@ def _one_move(page, i, root, control, bound_s, result):
     if drawn and drawn.get("update_ms") is not None and drawn.get("draw_ms") is not None:
         result.kernel_ms.append(drawn["update_ms"] + drawn["draw_ms"])
         result.update_ms.append(drawn["update_ms"])
+        if drawn.get("update_cpu_ms") is not None and drawn.get("draw_cpu_ms") is not None:
+            result.kernel_cpu_ms.append(drawn["update_cpu_ms"] + drawn["draw_cpu_ms"])
         result.redraws = (f"{drawn.get('full_draws', '?')} full / {drawn.get('axes_draws', 0)} axes / "
                           f"{drawn.get('blits', '?')} blit")
         if drawn.get("full_reason"):
@@ -776,19 +780,22 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
     """Markdown table: one row per dashboard, then the medians over all of them."""
     lines = [
         f"| notebook | frontend | dashboard | first slider | figure | moves | kernel median (ms) | "
-        f"of which update (ms) | redraws | "
+        f"kernel CPU median (ms) | of which update (ms) | redraws | "
         f"median (ms) | p95 (ms) | max (ms) | median wall (ms) | drag: frames | drag: fps | "
         f"play: frames | play: fps | median ≤ {target_ms} ms |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     page, kernel, fps, play_fps = [], [], [], []
+    cpu_medians = []                              # per dashboard: the kernel thread's CPU time
     for nb in results:
         if not nb.dashboards:
-            lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) |" + " |" * 15)
+            lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) |" + " |" * 16)
         for d in nb.dashboards:
             s = d.summary()
             page += d.page_ms
             kernel += d.kernel_ms
+            if d.kernel_cpu_ms:
+                cpu_medians.append(statistics.median(d.kernel_cpu_ms))
             if d.drag.get("fps"):
                 fps.append(d.drag["fps"])
             if d.play.get("fps"):
@@ -800,7 +807,7 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
             why = (f" (last not a blit: {d.full_reason})" if d.full_reason and d.full_reason != "first drawing"
                    else "")
             lines.append(f"| {d.notebook} | {d.frontend} | {d.index} | {d.label} | "
-                         f"{'live' if d.live else 'png'} | {len(d.wall_ms)} | {s['median_kernel']} | "
+                         f"{'live' if d.live else 'png'} | {len(d.wall_ms)} | {s['median_kernel']} | {s['median_kernel_cpu']} | "
                          f"{s['median_update']} | {d.redraws}{why} | "
                          f"{s['median_page']} | {s['p95_page']} | {s['max_page']} | {s['median_wall']} | "
                          f"{d.drag.get('frames', '-')} | {s['fps']} | {played} | {ok} |")
@@ -812,6 +819,11 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                 f"(target ≤ {kernel_ms})") if kernel else ""
         lines.append(f"All moves ({len(page)}): slider → changed figure median {statistics.median(page):.0f} ms "
                      f"(target ≤ {target_ms}), p95 {p95:.0f} ms (target ≤ {p95_ms}){kern}.")
+        if cpu_medians:
+            lines.append(f"Kernel CPU time per move (the kernel's thread; Chromium and JupyterLab share the "
+                         f"cores and lengthen the wall time above): {sum(m <= kernel_ms for m in cpu_medians)} "
+                         f"of {len(cpu_medians)} dashboards at most {kernel_ms} ms (median of a dashboard's moves), "
+                         f"worst {max(cpu_medians):.0f} ms.")
         if fps:
             lines.append(f"Dragging a slider end to end (20 steps in about 0.6 s): median {statistics.median(fps):.1f} "
                          "new figures per second.")
@@ -820,6 +832,6 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                          f"per second over {len(play_fps)} dashboards (slowest {min(play_fps):.1f}).")
         lines.append("")
     lines.append("median/p95/max: in the page, key press → the figure shows new pixels (an image's bytes "
-                 "or a live canvas's pixels); kernel: the Dashboard's own timing of update + redraw; "
+                 "or a live canvas's pixels); kernel: the Dashboard's own timing of update + redraw (wall, and the kernel thread's CPU time); "
                  "wall: Python, key press → wait_for_function returned.")
     return "\n".join(lines) + "\n"
