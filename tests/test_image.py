@@ -237,9 +237,26 @@ def test_shipped_code_for_another_cpu_is_compiled_again_with_a_warning(shipped_i
 
 
 # -------------------------------------------------------------------- binder/
+def test_binder_environment_is_the_course_environment_without_the_local_install():
+    """binder/environment.yml: the top one's packages, without `pip: -e .` (see its header).
+
+    micromamba and conda run an environment file's pip entries from the file's own folder, so
+    in binder/ the `-e .` of the top file would name binder/ and the image's build would fail.
+    """
+    import yaml
+    top = yaml.safe_load((image.ROOT / "environment.yml").read_text(encoding="utf-8"))
+    binder = yaml.safe_load((image.ROOT / "binder" / "environment.yml").read_text(encoding="utf-8"))
+    local = [d for d in top["dependencies"] if isinstance(d, dict)]
+    assert local == [{"pip": ["-e ."]}], local
+    assert binder["channels"] == top["channels"] and binder["name"] == top["name"]
+    assert binder["dependencies"] == [d for d in top["dependencies"] if not isinstance(d, dict)]
+    assert "pip" in binder["dependencies"]                  # binder/postBuild runs pip
+    assert "pip install --no-deps --no-cache-dir ." in (image.ROOT / "binder" / "postBuild").read_text()
+
+
 def test_binder_start_points_ctlib_at_the_cache_post_build_fills(tmp_path):
     binder = image.ROOT / "binder"
-    assert (binder / "environment.yml").resolve() == (image.ROOT / "environment.yml").resolve()
+    assert not (binder / "environment.yml").is_symlink()
     post_build = (binder / "postBuild").read_text()
     steps = ["export NUMBA_CPU_NAME=generic", 'CTLIB_CACHE_DIR="$shipped" python -m ctlib.course.warm',
              'CTLIB_CACHE_DIR="$shipped" CTLIB_TEST=1 jupyter nbconvert --to notebook --execute',
