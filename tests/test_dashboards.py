@@ -133,10 +133,10 @@ def test_live_redraw_blits_what_a_full_drawing_would_show():
     dash.widget()
     assert dash.full_draws == 1 and dash.blits == 0
     dash.controls["k"].value = 1.1               # the data leave the y axes: they grow, with room
-    assert dash.full_draws == 2 and axes[0].get_ylim()[1] > 1.1 * 1.15   # wider tick labels: a new layout
+    assert dash.full_draws + dash.axes_draws == 2 and axes[0].get_ylim()[1] > 1.1 * 1.15
     for k in (1.2, 1.3):                         # small steps now fit: only the lines are drawn
         dash.controls["k"].value = k
-    assert dash.blits == 2 and dash.full_draws == 2
+    assert dash.blits == 2 and dash.full_draws + dash.axes_draws == 2
     assert axes[0].get_title() == "k = 1.3" and dash.history[-1] == {"k": 1.3}
     blitted = np.asarray(dash.fig.canvas.buffer_rgba()).copy()
     assert_same_picture(blitted, agg_picture(dash))
@@ -260,7 +260,8 @@ def test_a_legend_outside_its_axes_is_background_and_one_inside_is_redrawn():
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
-def test_new_limits_keep_the_layout_unless_tick_labels_need_room():
+def test_new_limits_keep_the_layout_unless_tick_labels_need_room(monkeypatch):
+    monkeypatch.setattr(dashboards.LiveFigure, "left_room_px", 0)   # no room kept at the left edge
     fig, axes = figures.new_figure(1, 1)
     t = np.linspace(0.0, 1.0, 50)
     line, = axes[0].plot(t, t)
@@ -370,9 +371,10 @@ def _two_panels(text=None, both=False):
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
-def test_new_limits_of_one_panel_redraw_that_panel_only():
+def test_new_limits_of_one_panel_redraw_that_panel_only(monkeypatch):
     from PIL import Image
     import io
+    monkeypatch.setattr(dashboards.LiveFigure, "left_room_px", 0)   # no room kept at the left edge
     dash, axes = _two_panels()
     canvas = dash.live.canvas
     sent = []
@@ -417,7 +419,7 @@ def assert_labels_clear(ax):
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
 def test_a_panel_is_not_redrawn_alone_when_its_pixels_reach_a_figure_text():
-    dash, axes = _two_panels(text=(0.3, 0.2))    # a figure text over the lower panel
+    dash, axes = _two_panels(text=(0.6, 0.1))    # a figure text over the lower panel (below its line)
     dash.controls["k"].value = 0.8
     assert dash.axes_draws == 0 and dash.full_draws == 2 and dash.full_reason.endswith("(layout kept)")
     assert_same_picture(np.asarray(dash.live.canvas.buffer_rgba()).copy(), agg_picture(dash))
@@ -458,3 +460,16 @@ def test_panels_whose_labels_touch_may_both_widen_their_tick_labels():
     assert_same_picture(np.asarray(live.canvas.buffer_rgba()).copy(), agg_picture(dash))
     for ax in axes:
         assert_labels_clear(ax)
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_the_layout_keeps_room_at_the_left_for_wider_tick_labels():
+    dash, axes = _two_panels()
+    room = canvas.LiveFigure.left_room_px
+    renderer = dash.fig.canvas.get_renderer()
+    assert min(ax.get_tightbbox(renderer).x0 for ax in axes) >= room - 1     # nothing in the room
+    dash.controls["k"].value = 0.8
+    dash.controls["k"].value = 5000.0            # "5000" is wider than "0.8": into the room
+    assert dash.full_draws == 1 and dash.axes_draws == 2
+    assert_same_picture(np.asarray(dash.live.canvas.buffer_rgba()).copy(), agg_picture(dash))
+    assert_labels_clear(axes[1])

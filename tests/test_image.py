@@ -178,9 +178,14 @@ print(json.dumps(stats))
 def shipped_image():
     """A shipped cache warmed with the host CPU's code, read-only; its folder's parent."""
     try:
-        image.as_student()
+        prefix = image.as_student()
     except RuntimeError as exc:
         pytest.skip(str(exc))
+    probe = subprocess.run([*prefix, sys.executable, "-c", "import numpy, ctlib"], capture_output=True,
+                           text=True, cwd="/", timeout=120)
+    if probe.returncode != 0:                  # e.g. the checkout lies in a folder only its owner may enter
+        pytest.skip(f"the student (another user) cannot use this Python environment ({sys.prefix}): "
+                    f"{probe.stderr.strip().splitlines()[-1] if probe.stderr.strip() else probe.returncode}")
     base = image.open_folder()
     shipped = base / "shipped"
     env = dict(os.environ, CTLIB_CACHE_DIR=str(shipped))

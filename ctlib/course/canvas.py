@@ -3,7 +3,8 @@
 
 * :class:`LiveFigure` keeps a figure's background and, after an update, draws only the
   artists that change over it (blitting); a slider's step then costs a few ms.
-* Limits stick while the data fit them (:func:`sticky`), so small steps need no full drawing.
+* Limits stick while the data fit them (:func:`sticky`), so small steps need no full drawing;
+  when they change, only the axes concerned are drawn again.
 * Texts and legends are drawn once and blended from kept sprites while they stay the same.
 * Frames are PNG-encoded by :func:`png_bytes`, faster than matplotlib's own encoder.
 """
@@ -16,6 +17,7 @@ import zlib
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.legend import Legend
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
@@ -178,9 +180,11 @@ class LiveFigure:
     :meth:`draw` after the figure's artists changed: while the axes keep their limits,
     labels and set of artists, only the changed artists (lines, texts, titles, legends
     over their axes) are drawn over a kept background and ipympl sends the pixels that
-    changed; otherwise the whole figure is drawn (keeping the layout when only limits
-    changed and the tick labels still fit, else with a new layout).  ``full_draws``,
-    ``blits`` and ``full_reason`` say what happened.
+    changed.  When only some axes' limits changed, only those axes are drawn again, in
+    the layout they have (:meth:`_draw_axes_only`); otherwise the whole figure is drawn,
+    keeping the layout when only limits changed and the tick labels still fit, else with
+    a new layout.  ``blits``, ``axes_draws``, ``full_draws`` and ``full_reason`` say what
+    happened.
     """
 
     #: Keep the axes' limits while the data fit them (see :meth:`_keep_limits`).
@@ -188,6 +192,10 @@ class LiveFigure:
     #: Widest live canvas (pixels): JupyterLab's output area beside an open side bar on a
     #: 1280-pixel screen.  A wider figure is drawn at a lower resolution to fit.
     max_width_px = 820
+    #: Pixels a constrained layout keeps free at the figure's left edge: y tick labels that
+    #: get wider (a minus sign, one more digit) push their axis label into them, and only
+    #: the axes is drawn again; without them the leftmost panels would need a new layout.
+    left_room_px = 24
 
     def __init__(self, fig, moving=None):
         self.fig = fig
@@ -195,7 +203,6 @@ class LiveFigure:
         self.full_draws = self.blits = self.axes_draws = 0
         self.full_reason = ""
         self._background = self._frame_background = self._key = None
-        self._room = None                        # tick labels' room in the last layout
         self._sprites = _Sprites()
         self._inside = {}                        # (legend, axes box) -> the legend lies over its axes
         self._shown = {}
@@ -291,13 +298,6 @@ class LiveFigure:
         strip = lambda k: tuple(v for i, v in enumerate(k) if i not in self._LIMITS)
         return all(strip(a) == strip(b) for a, b in zip(key[3:], self._key[3:]))
 
-    def _tick_room(self):
-        """Per axes, the widest y and tallest x tick label drawn (pixels)."""
-        renderer = self.fig.canvas.get_renderer()
-        return [(max((t.get_window_extent(renderer).width for t in shown_tick_labels(ax.yaxis)), default=0.0),
-                 max((t.get_window_extent(renderer).height for t in shown_tick_labels(ax.xaxis)), default=0.0))
-                for ax in self.fig.axes]
-
     def _region(self, ax):
         """Where ``ax``'s background lies: ``(row0, row1, col0, col1)`` of the canvas (None: hidden).
 
@@ -344,26 +344,27 @@ class LiveFigure:
         return [_pixels([a.get_window_extent(renderer)], renderer) for a in [*fig.texts, *fig.legends]
                 if a.get_visible()]
 
-    def _crowded(self, now):
-        """Whether axes drawn with new tick labels (``now``: their new regions) need a new layout.
+    def _crowded(self, old, new):
+        """Whether axes drawn with new tick labels need a new layout (``old``, ``new``: their regions).
 
         A tick label that got wider pushes its axis label outwards, into the margin the
-        layout left.  That is fine while the axes' region reaches no further past the
-        figure's edges and reaches no deeper into any other axes than it did; else
-        labels would be cut off or overlap, and the layout must be made again.
+        layout left (and :attr:`left_room_px`).  That is fine while each axes' region
+        reaches no further past the figure's edges and no deeper into any other axes than
+        it did; else labels would be cut off or overlap, and the layout must be made again.
+        Both maps give :meth:`_region` per axes (None: hidden).
         """
-        h, w = int(self.fig.canvas.get_renderer().height), int(self.fig.canvas.get_renderer().width)
-        old = {ax: r for ax, r in self._regions.items() if r is not None}
-        new = dict(old)
-        new.update({self.fig.axes[k]: r for k, r in now.items() if r is not None})
-        for k, r in now.items():
-            ax = self.fig.axes[k]
-            if r is None or ax not in old:
-                continue
+        renderer = self.fig.canvas.get_renderer()
+        h, w = int(renderer.height), int(renderer.width)
+        old = {ax: r for ax, r in old.items() if r is not None}
+        new = {ax: new.get(ax, r) for ax, r in old.items()}
+        for ax, r in new.items():
             o = old[ax]
+            if r is None or r == o:
+                continue
             if r[0] < min(0, o[0]) or r[2] < min(0, o[2]) or r[1] > max(h, o[1]) or r[3] > max(w, o[3]):
                 return True
-            if any(_depth(r, new[other]) > _depth(o, old[other]) for other in old if other is not ax):
+            if any(_depth(r, new[other]) > _depth(o, old[other]) for other in old
+                   if other is not ax and new[other] is not None):
                 return True
         return False
 
@@ -381,12 +382,12 @@ class LiveFigure:
         ``"cannot"``.
         """
         colour = np.asarray(self.fig.patch.get_facecolor())
-        if self._room is None or self._background is None or colour[3] < 1.0:
+        if self._key is None or self._background is None or colour[3] < 1.0:
             return "cannot"
         axes = self.fig.axes
         changed = [k for k, (a, b) in enumerate(zip(key[3:], self._key[3:])) if a != b]
         now = {k: self._region(axes[k]) for k in changed}          # (the new tick labels are set here)
-        if self._crowded(now):
+        if self._crowded(self._regions, {**self._regions, **{axes[k]: r for k, r in now.items()}}):
             return "needs room"                  # labels need more room: a new layout
         regions = [self._regions.get(ax) for ax in axes]
         for k in changed:
@@ -427,22 +428,21 @@ class LiveFigure:
         """Draw the whole figure keeping the last layout; False if new tick labels need more room.
 
         The layout (constrained) is half the cost of a full drawing.  When only limits
-        changed, the figure is drawn with the axes where they are; if no tick label is
-        now wider (y) or taller (x) than those the layout was made for, that drawing is
+        changed, the figure is drawn with the axes where they are; unless the new tick
+        labels crowd the figure's edges or other axes (:meth:`_crowded`), that drawing is
         sent.  Otherwise nothing is sent and the caller draws with a new layout, so labels
         never overlap.
         """
-        if self._room is None:
+        if self._key is None:
             return False
         canvas, engine = self.fig.canvas, self.fig.get_layout_engine()
+        old = dict(self._regions)
         self.fig.set_layout_engine("none")
         try:
-            FigureCanvasAgg.draw(canvas)        # no frame yet; _on_draw keeps the background
+            FigureCanvasAgg.draw(canvas)        # no frame yet; _on_draw keeps the background, new regions
         finally:
             self.fig.set_layout_engine(engine)
-        now = self._tick_room()
-        if len(now) != len(self._room) or any(w > w0 + 0.5 or h > h0 + 0.5
-                                               for (w, h), (w0, h0) in zip(now, self._room)):
+        if self._crowded(old, self._regions):
             return False
         canvas._png_is_old = True
         canvas.manager.refresh_all()            # send the frame drawn
@@ -503,7 +503,6 @@ class LiveFigure:
                 return
             if not (alone == "cannot" and self._limits_only(key) and self._draw_in_layout()):
                 canvas.draw()                   # background, then _on_draw, then one frame sent
-                self._room = self._tick_room()
             self.full_draws += 1
         else:
             canvas.restore_region(self._background)
@@ -519,6 +518,7 @@ class LiveFigure:
         width_in = self.fig.get_figwidth()
         if width_in * self.fig.dpi > self.max_width_px:      # a canvas does not shrink to fit
             self.fig.set_dpi(self.max_width_px / width_in)   # the output area as an image does
+        self._leave_room()
         canvas = Canvas(self.fig)
         with warnings.catch_warnings():   # ipympl 0.9-0.10's toolbar calls traitlets the old way
             warnings.filterwarnings("ignore", category=DeprecationWarning, module="traitlets")
@@ -532,6 +532,16 @@ class LiveFigure:
         self.draw_cid = canvas.mpl_connect("draw_event", self._on_draw)
         return canvas
 
+    def _leave_room(self):
+        """Keep :attr:`left_room_px` free at the left of a constrained layout (see there)."""
+        engine = self.fig.get_layout_engine()
+        if not isinstance(engine, ConstrainedLayoutEngine):
+            return
+        x0, y0, w, h = engine.get()["rect"]
+        room = self.left_room_px / (self.fig.get_figwidth() * self.fig.dpi)
+        if x0 < room:
+            engine.set(rect=(room, y0, w - (room - x0), h))
+
     def first_frame(self):
         """Draw the figure once without sending a frame, and give the canvas that picture.
 
@@ -544,7 +554,6 @@ class LiveFigure:
         self._mark_animated()
         FigureCanvasAgg.draw(canvas)            # the Agg drawing alone (no frame): _on_draw runs
         self.full_draws += 1
-        self._room = self._tick_room()
         png = self.png()
         canvas._data_url = "data:image/png;base64," + base64.b64encode(png).decode("ascii")
         canvas.syncing_data_url = False
