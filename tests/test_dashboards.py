@@ -430,6 +430,31 @@ def test_a_panel_is_not_redrawn_alone_when_its_pixels_reach_a_figure_text():
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_neighbour_whose_labels_lie_in_the_pixels_painted_is_drawn_again():
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(8.0, 5.2))             # no layout: the upper panel's tick labels and
+    upper = fig.add_axes([0.1, 0.58, 0.85, 0.38])   # x label reach down over the lower panel's top
+    lower = fig.add_axes([0.1, 0.08, 0.85, 0.48])
+    t = np.linspace(0.0, 1.0, 100)
+    upper.plot(t, np.sin(6 * t))
+    upper.set_xlabel("t (s)")
+    line, = lower.plot(t, t)
+
+    def update(k=1.0):
+        line.set_ydata(k * t)
+        figures.fit_limits(lower, t, [k * t])
+
+    dash = dashboards.Dashboard(update, fig, k=(1.0, 0.1, 10.0, 0.1))
+    dash.widget()
+    dash.live.sticky_limits = False
+    before = upper.xaxis.get_tightbbox(fig.canvas.get_renderer())
+    assert before.y0 < lower.bbox.y1               # the labels lie over the lower panel's box
+    dash.controls["k"].value = 0.8
+    assert dash.axes_draws == 1 and dash.full_draws == 1
+    assert_same_picture(np.asarray(dash.live.canvas.buffer_rgba()).copy(), agg_picture(dash))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
 def test_a_neighbour_whose_pixels_are_reached_is_drawn_again_too():
     dash, axes = _two_panels()
     dash.fig.get_layout_engine().set(h_pad=0.0, hspace=0.0)     # the panels' labels touch
