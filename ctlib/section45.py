@@ -32,7 +32,7 @@ from matplotlib.figure import Figure
 
 from . import controllers, digital
 from .course.checks import Checklist, close, not_done, register, unanswered
-from .course.figures import fit_limits, new_figure, style
+from .course.figures import fit_limits, new_figure, round_up, style
 from .course.motion import ArmView, Motion, TimeMarker
 from .course.setups import planar_arm, sinusoid_441
 from .simulate import SimulationResult, simulate
@@ -239,9 +239,8 @@ def _two_rows(top, bottom, height=2.8):
 
 def _round_limits(ax, peak):
     """y limits +-(1, 2 or 5 times a power of ten) at or above ``peak``: a small change of the
-    data keeps the axis (new limits cost a drawing of the whole figure)."""
-    power = 10.0 ** math.floor(math.log10(max(peak, 1e-9)))
-    top = power * next(m for m in (1, 2, 5, 10) if peak <= m * power * (1 + 1e-9))
+    data keeps the axis (:func:`ctlib.course.figures.round_up`)."""
+    top = round_up(peak)
     ax.set_ylim(-top, top)
 
 

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 
 from . import controllers
 from .course.checks import Checklist, close, not_done, register
-from .course.figures import fit_limits, style
+from .course.figures import fit_limits, round_up, style
 from .course.motion import ArmView, Motion, TimeMarker
 from .course.setups import example, mismatched_arm, planar_arm, sinusoid_441
 from .simulate import simulate
@@ -66,13 +66,6 @@ TRADEOFF_T = 3.0                 # s, length of the trade-off runs
 PLOT_POINTS = 3000               # a plotted line keeps every k-th sample, k = ceil(K / PLOT_POINTS)
 ROBUST_T = 4.0                   # s, length of the robustness runs (Problem 4.6-2)
 ROBUST_DT = 2e-3                 # s, their RK4 step in the dashboard: the numbers of 1 ms to 0.5 %
-
-
-def _nice_top(x):
-    """The smallest 1, 2 or 5 times a power of ten at or above ``x`` > 0: an axis top that a
-    slider's small steps rarely change (each change costs a full drawing)."""
-    power = 10.0 ** math.floor(math.log10(x))
-    return next(m * power for m in (1, 2, 5, 10) if m * power >= x)
 
 
 def _log_slider(value, lo, hi, name):
@@ -191,7 +184,7 @@ def robustness_dashboard(laws):
         for ax in (ax_e, ax_t):                                   # norms: from 0 to a round top
             ys = np.concatenate([line.get_ydata() for line in ax.get_lines()[:2]])
             top = ys[np.isfinite(ys)].max(initial=0.0)
-            ax.set(xlim=(0.0, ROBUST_T), ylim=(0.0, _nice_top(1.05 * top) if top > 0 else 1.0))
+            ax.set(xlim=(0.0, ROBUST_T), ylim=(0.0, round_up(1.05 * top) if top > 0 else 1.0))
         lq = kv_hand**2 >= 2 * kp_hand * (1 - 1e-12)           # inside the LQ family (4.6.15)?
         rel = f"kv^2 = {kv_hand**2:.4g} {'>=' if lq else '<'} 2 kp = {2 * kp_hand:.4g}"
         lines.append(f"hand gains: {rel}, so they are LQ gains for some weights" if lq

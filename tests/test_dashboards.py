@@ -498,3 +498,9 @@ def test_the_layout_keeps_room_at_the_left_for_wider_tick_labels():
     assert dash.full_draws == 1 and dash.axes_draws == 2
     assert_same_picture(np.asarray(dash.live.canvas.buffer_rgba()).copy(), agg_picture(dash))
     assert_labels_clear(axes[1])
+
+
+@pytest.mark.parametrize("x, want", [(0.7, 1.0), (1.0, 1.0), (1.2, 2.0), (2.0, 2.0), (3.1, 5.0), (5.5, 10.0),
+                                     (0.012, 0.02), (4500.0, 5000.0), (0.0, 1e-9)])
+def test_round_up_gives_one_two_or_five_times_a_power_of_ten(x, want):
+    assert figures.round_up(x) == pytest.approx(want, rel=1e-12)

@@ -8,11 +8,13 @@ Every axis carries its unit; joints are named as in the book
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "style", "fit_limits", "ROWS", "plot_response", "update_lines", "draw_planar_arm",
-           "planar_arm_points"]
+__all__ = ["new_figure", "style", "fit_limits", "round_up", "ROWS", "plot_response", "update_lines",
+           "draw_planar_arm", "planar_arm_points"]
 
 
 def new_figure(rows=1, cols=1, width=8.0, height_per_row=2.6, sharex=True):
@@ -117,6 +119,16 @@ def style(ax, xlabel=None, ylabel=None, title=None, legend="upper right", ncol=1
         else:
             ax.legend(loc=legend, fontsize=8, ncol=ncol)
     return ax
+
+
+def round_up(x):
+    """The smallest 1, 2 or 5 times a power of ten at or above ``x`` (> 0; tiny values: 1e-9).
+
+    An axis limit from it stays put while the data change a little, so a slider's small
+    steps need no new drawing of the axes.
+    """
+    power = 10.0 ** math.floor(math.log10(max(x, 1e-9)))
+    return power * next(m for m in (1, 2, 5, 10) if x <= m * power * (1 + 1e-9))
 
 
 def fit_limits(ax, x, ys, cap=None, pad=0.08, log=False, decades=6):
