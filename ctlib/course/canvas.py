@@ -153,7 +153,7 @@ def _union(a, b):
 
 def _overlap(a, b):
     """Whether two pixel regions ``(row0, row1, col0, col1)`` share a pixel."""
-    return a[0] < b[1] and b[0] < a[1] and a[2] < b[3] and b[2] < a[3]
+    return _depth(a, b) > 0
 
 
 def shown_tick_labels(axis):
@@ -496,12 +496,13 @@ class LiveFigure:
         key = self._layout_key()
         if self._background is None or key != self._key:
             self.full_reason = self._difference(key)
-            alone = self._draw_axes_only(key) if self._limits_only(key) else "cannot"
+            limits_only = self._limits_only(key)
+            alone = self._draw_axes_only(key) if limits_only else "cannot"
             if alone == "drawn":
                 self.full_reason += " (only those axes drawn)"
                 self.axes_draws += 1
                 return
-            if not (alone == "cannot" and self._limits_only(key) and self._draw_in_layout()):
+            if not (limits_only and alone == "cannot" and self._draw_in_layout()):
                 canvas.draw()                   # background, then _on_draw, then one frame sent
             self.full_draws += 1
         else:
