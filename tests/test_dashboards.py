@@ -504,3 +504,9 @@ def test_the_layout_keeps_room_at_the_left_for_wider_tick_labels():
                                      (0.012, 0.02), (4500.0, 5000.0), (0.0, 1e-9)])
 def test_round_up_gives_one_two_or_five_times_a_power_of_ten(x, want):
     assert figures.round_up(x) == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), "3"])
+def test_round_up_names_a_bad_x(bad):
+    with pytest.raises(ValueError, match="x: expected a finite number >= 0"):
+        figures.round_up(bad)

@@ -127,6 +127,8 @@ def round_up(x):
     An axis limit from it stays put while the data change a little, so a slider's small
     steps need no new drawing of the axes.
     """
+    if not (isinstance(x, (int, float, np.floating, np.integer)) and math.isfinite(x) and x >= 0):
+        raise ValueError(f"x: expected a finite number >= 0, got {x!r}")
     power = 10.0 ** math.floor(math.log10(max(x, 1e-9)))
     return power * next(m for m in (1, 2, 5, 10) if x <= m * power * (1 + 1e-9))
 
