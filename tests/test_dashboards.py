@@ -232,6 +232,36 @@ def test_sticky_limits(now, old, want):
     assert np.allclose(canvas.sticky(now, old), want)
 
 
+@pytest.mark.parametrize("now, data, old, want", [
+    ((-0.1, 1.1), (0.0, 1.0), (0.0, 1.05), (0.0, 1.05)),      # only the pad passes: kept
+    ((-0.1, 1.3), (0.0, 1.2), (0.0, 1.05), (0.0, 1.58)),      # the data pass on top: only the top grows
+    ((-0.1, 0.5), (0.0, 0.4), (0.0, 1.5), (-0.1, 0.5)),       # spans less than half: taken, as asked
+])
+def test_sticky_limits_keep_the_axis_while_the_data_fit(now, data, old, want):
+    assert np.allclose(canvas.sticky(now, old, data=data), want)
+
+
+def test_a_live_figure_keeps_limits_while_the_fitted_data_fit_them():
+    fig, (ax,) = figures.new_figure(1, 1)
+    t = np.linspace(0.0, 1.0, 50)
+    line = ax.plot(t, t)[0]
+    figures.fit_limits(ax, t, [t])
+    assert figures.fitted_range(ax) == (0.0, 1.0)
+    live = canvas.LiveFigure(fig) if dashboards.LIVE else None
+    if live is None:
+        pytest.skip("ipympl is not installed")
+    live.first_frame()
+    shown = ax.get_ylim()
+    line.set_ydata(1.02 * t)                    # the data grow 2 %: inside the pad shown
+    figures.fit_limits(ax, t, [1.02 * t])
+    live.draw()
+    assert ax.get_ylim() == shown and live.blits == 1
+    ax.set_ylim(-0.1, 1.12)                     # limits not from fit_limits: taken as asked for
+    assert figures.fitted_range(ax) is None
+    live.draw()
+    assert ax.get_ylim() != shown
+
+
 def test_sticky_limits_on_a_log_axis():
     assert np.allclose(canvas.sticky((1e-3, 1.0), (1e-4, 10.0), log=True), (1e-4, 10.0))
     assert np.allclose(canvas.sticky((1e-3, 100.0), (1e-4, 10.0), log=True), (1e-4, 10 ** 3))
@@ -344,14 +374,16 @@ def test_planar_arm_points_names_a_q_that_does_not_fit_the_links():
         figures.planar_arm_points([0.1], [1.0, 2.0])
 
 
-def _two_panels(text=None, both=False):
-    """Two panels stacked; only the lower one's data follow the slider (``both``: the two)."""
+def _two_panels(text=None, both=False, legend=None):
+    """Two panels stacked; only the lower one's data follow the slider (``both``: the two).
+
+    ``legend``: where the lower panel's legend goes (None: no legend)."""
     fig, axes = figures.new_figure(2, 1)
     t = np.linspace(0.0, 1.0, 100)
     upper, = axes[0].plot(t, np.sin(6 * t))
     figures.style(axes[0], "t (s)", "fixed (m)")
-    line, = axes[1].plot(t, t)
-    figures.style(axes[1], "t (s)", "moving (m)")
+    line, = axes[1].plot(t, t, label="k t")
+    figures.style(axes[1], "t (s)", "moving (m)", legend=legend)
     if text == "suptitle":
         fig.suptitle("a title above both panels")
     elif text is not None:
@@ -406,6 +438,24 @@ def test_new_limits_of_one_panel_redraw_that_panel_only(monkeypatch):
     assert axes[1].get_position().bounds != position
     assert_same_picture(np.asarray(canvas.buffer_rgba()).copy(), agg_picture(dash))
     assert_labels_clear(axes[1])
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_legend_outside_a_panel_drawn_alone_is_laid_from_its_sprite(monkeypatch):
+    from matplotlib.legend import Legend
+    monkeypatch.setattr(dashboards.LiveFigure, "left_room_px", 0)
+    dash, axes = _two_panels(legend="outside")
+    legend = axes[1].get_legend()
+    assert not dash.live._over_axes(legend, axes[1])
+    drawn = []
+    draw = Legend.draw
+    monkeypatch.setattr(Legend, "draw", lambda self, renderer: (
+        drawn.append(self) if self.get_visible() else None, draw(self, renderer)))
+    dash.controls["k"].value = 0.8               # the lower panel alone: its legend is drawn once, as a sprite
+    dash.controls["k"].value = 0.7               # then laid from the sprite
+    assert dash.axes_draws == 2 and drawn == [legend]
+    assert legend.get_visible()
+    assert_same_picture(np.asarray(dash.live.canvas.buffer_rgba()).copy(), agg_picture(dash))
 
 
 def assert_labels_clear(ax):

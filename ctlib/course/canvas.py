@@ -22,6 +22,8 @@ from matplotlib.legend import Legend
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
+from .figures import fitted_range
+
 __all__ = ["LiveFigure", "png_bytes", "sticky", "shown_tick_labels"]
 
 
@@ -31,12 +33,13 @@ def png_bytes(rgba, level=1):
     No row filter and run-length zlib at ``level``: about 9 ms for a 820 x 950 frame that is
     mostly zero (a blit's diff frame), where PIL's adaptive filters at level 6 take about 40.
     """
-    rgba = np.ascontiguousarray(rgba, dtype=np.uint8)
+    rgba = np.asarray(rgba, dtype=np.uint8)
     h, w, _ = rgba.shape
-    rows = np.zeros((h, 1 + 4 * w), np.uint8)          # each row: filter byte 0, then pixels
+    rows = np.empty((h, 1 + 4 * w), np.uint8)          # each row: filter byte 0, then pixels
+    rows[:, 0] = 0
     rows[:, 1:] = rgba.reshape(h, 4 * w)
-    packer = zlib.compressobj(level, zlib.DEFLATED, 15, 9, zlib.Z_RLE)
-    data = packer.compress(rows.tobytes()) + packer.flush()
+    packer = zlib.compressobj(level, zlib.DEFLATED, 15, 8, zlib.Z_RLE)
+    data = packer.compress(rows) + packer.flush()      # zlib reads the array's memory: no copy
 
     def chunk(tag, body):
         return struct.pack(">I", len(body)) + tag + body + struct.pack(">I", zlib.crc32(tag + body))
@@ -45,27 +48,30 @@ def png_bytes(rgba, level=1):
             + chunk(b"IDAT", data) + chunk(b"IEND", b""))
 
 
-def sticky(now, old, log=False, margin=0.2):
+def sticky(now, old, log=False, margin=0.2, data=None):
     """The limits to show, given those ``update`` asks for (``now``) and those shown (``old``).
 
-    ``old`` while ``now`` lies inside it and spans at least half of it.  When ``now``
-    passes ``old`` on a side, that side grows to ``margin`` of ``now``'s span beyond the
-    data and the other side stays, if ``now`` still spans half of the result; otherwise
-    (and when ``now`` spans less than half of ``old``) ``now`` is taken, with the margin
-    on the sides where it passes ``old``.  In decades on a log axis.  Non-finite or, on a
-    log axis, non-positive limits are taken as they are.
+    ``data`` is the range the data take inside ``now`` (``now`` less its pad; default
+    ``now``).  ``old`` while the data lie inside it and ``now`` spans at least half of it.
+    When the data pass ``old`` on a side, that side grows to ``margin`` of ``now``'s span
+    beyond ``now`` and the other side stays, if ``now`` still spans half of the result;
+    otherwise (and when ``now`` spans less than half of ``old``) ``now`` is taken, with the
+    margin on the sides where the data pass ``old``.  In decades on a log axis.  Non-finite
+    or, on a log axis, non-positive limits are taken as they are.
     """
     (a, b), (c, d) = sorted(now), sorted(old)
-    if not all(np.isfinite([a, b, c, d])) or (log and min(a, c) <= 0):
+    p, q = sorted(data) if data is not None else (a, b)
+    if not all(np.isfinite([a, b, c, d, p, q])) or (log and min(a, c, p) <= 0):
         return now
     there, back = (np.log10, lambda x: 10.0 ** x) if log else (float, float)
-    fa, fb, fc, fd = (there(x) for x in (a, b, c, d))
+    fa, fb, fc, fd, fp, fq = (there(x) for x in (a, b, c, d, p, q))
     span = fb - fa
-    if fc <= fa and fb <= fd and span >= 0.5 * (fd - fc):
+    below, above = fp < fc, fq > fd                # where the data leave the limits shown
+    if not (below or above) and span >= 0.5 * (fd - fc):
         return old
-    lo, hi = (fa - margin * span if fa < fc else fa), (fb + margin * span if fb > fd else fb)
-    if fa < fc or fb > fd:                      # the data left: grow on that side, keep the other
-        grown = (min(lo, fc), max(hi, fd))
+    lo, hi = (fa - margin * span if below else fa), (fb + margin * span if above else fb)
+    if below or above:                          # the data left: grow on that side, keep the other
+        grown = (min(lo, fc) if below else fc, max(hi, fd) if above else fd)
         if span >= 0.5 * (grown[1] - grown[0]):
             lo, hi = grown
     out = (float(back(lo)), float(back(hi)))
@@ -416,13 +422,30 @@ class LiveFigure:
                 pixels[max(0, r0):max(0, r1), max(0, c0):max(0, c1)] = rgba
         renderer = canvas.get_renderer()
         for k in sorted(drawn):                  # in the figure's order, as a whole drawing
-            axes[k].draw(renderer)
+            self._draw_axes(axes[k], renderer)
         if self._layout_key() != key:
             return "cannot"                      # the drawing moved an axes (an aspect): draw it all
         self._regions.update({axes[k]: now[k] for k in changed})
         self._keep_background(key)
         canvas.blit(self.fig.bbox)              # ipympl sends the pixels that changed
         return "drawn"
+
+    def _draw_axes(self, ax, renderer):
+        """Draw one axes without its animated artists; a legend outside it from its kept sprite.
+
+        Such a legend lies over nothing but the figure's colour, so its sprite blended
+        there equals its drawing (to 2 of 255 levels) at a tenth of the cost (5-15 ms).
+        """
+        legend = ax.get_legend()
+        if legend is None or not legend.get_visible() or legend.get_animated():
+            ax.draw(renderer)
+            return
+        legend.set_visible(False)
+        try:
+            ax.draw(renderer)
+        finally:
+            legend.set_visible(True)
+        self._sprites.draw(legend, self.fig.canvas)
 
     def _draw_in_layout(self):
         """Draw the whole figure keeping the last layout; False if new tick labels need more room.
@@ -467,18 +490,21 @@ class LiveFigure:
 
         ``update`` may refit its axes at every call; a slider's small step then changes
         the limits a little, which would cost a full drawing (tens of ms more) and make
-        the axes jitter.  So the shown limits stay while the limits ``update`` asks for
-        lie inside them and span at least half of them.  When the data leave an axis, it
-        grows 20 % beyond them on that side, so that the next small steps fit too.
-        (``sticky_limits = False`` turns all this off.)
+        the axes jitter.  So the shown limits stay while the data lie inside them and the
+        limits ``update`` asks for span at least half of them.  The data are what
+        :func:`ctlib.course.figures.fit_limits` fitted the y limits to, if it set them
+        (its pad may pass the limits shown), else the limits asked for.  When the data
+        leave an axis, it grows 20 % beyond them on that side, so that the next small
+        steps fit too.  (``sticky_limits = False`` turns all this off.)
         """
         for ax, (xlim, ylim, xscale, yscale) in self._shown.items():
             if ax not in self.fig.axes or (ax.get_xscale(), ax.get_yscale()) != (xscale, yscale):
                 continue
-            for now, old, log, setter in ((ax.get_xlim(), xlim, xscale == "log", ax.set_xlim),
-                                          (ax.get_ylim(), ylim, yscale == "log", ax.set_ylim)):
+            for now, old, log, setter, data in (
+                    (ax.get_xlim(), xlim, xscale == "log", ax.set_xlim, None),
+                    (ax.get_ylim(), ylim, yscale == "log", ax.set_ylim, fitted_range(ax))):
                 if now != old:
-                    setter(sticky(now, old, log=log))
+                    setter(sticky(now, old, log=log, data=data))
 
     def _mark_animated(self):
         for ax in self.fig.axes:                 # a legend may have moved out of its axes

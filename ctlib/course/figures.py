@@ -9,11 +9,12 @@ Every axis carries its unit; joints are named as in the book
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "style", "fit_limits", "round_up", "ROWS", "plot_response", "update_lines",
+__all__ = ["new_figure", "style", "fit_limits", "fitted_range", "round_up", "ROWS", "plot_response", "update_lines",
            "draw_planar_arm", "planar_arm_points"]
 
 
@@ -133,6 +134,21 @@ def round_up(x):
     return power * next(m for m in (1, 2, 5, 10) if x <= m * power * (1 + 1e-9))
 
 
+#: axes -> (the y limits :func:`fit_limits` set, the y range of the data it fitted them to)
+_FITTED = weakref.WeakKeyDictionary()
+
+
+def fitted_range(ax):
+    """The y range ``(lo, hi)`` of the data :func:`fit_limits` last fitted ``ax`` to, or None.
+
+    None too when ``ax``'s y limits are no longer the ones it set.  The limits hold the
+    data and a pad; a live figure keeps the limits it shows while the data, not the pad,
+    fit them (:func:`ctlib.course.canvas.sticky`).
+    """
+    hit = _FITTED.get(ax)
+    return hit[1] if hit is not None and tuple(ax.get_ylim()) == hit[0] else None
+
+
 def fit_limits(ax, x, ys, cap=None, pad=0.08, log=False, decades=6):
     """Axis limits from the data (non-finite values ignored), the y range capped at +-cap.
 
@@ -154,13 +170,16 @@ def fit_limits(ax, x, ys, cap=None, pad=0.08, log=False, decades=6):
                 hi = min(hi, cap)
             lo = max(lo, hi * 10.0 ** -decades)
             ax.set_ylim(lo / 2, max(hi * 2, lo * 10))
+            _FITTED[ax] = (tuple(ax.get_ylim()), (lo, hi))
         return ax
     if not vals.size:
         ax.set_ylim(-1, 1)
+        _FITTED.pop(ax, None)
         return ax
     lo, hi = float(vals.min()), float(vals.max())
     if cap is not None:
         lo, hi = max(lo, -cap), min(hi, cap)
     span = hi - lo if hi > lo else max(abs(hi), 1e-9)
     ax.set_ylim(lo - pad * span, hi + pad * span)
+    _FITTED[ax] = (tuple(ax.get_ylim()), (lo, hi))
     return ax
