@@ -18,6 +18,7 @@ Rules (each one is a problem reported, i.e. a failing test):
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import statistics
@@ -60,6 +61,9 @@ def write_report():
     path = REPORT_DIR[0] / "latency.md"
     path.write_text("# Slider input → changed figure\n\n" + latency_table(RESULTS),
                     encoding="utf-8")
+    moves = [{"notebook": d.notebook, "frontend": d.frontend, "dashboard": d.index, "control": d.label, **m}
+             for nb in RESULTS for d in nb.dashboards for m in d.moves]
+    (REPORT_DIR[0] / "moves.json").write_text(json.dumps(moves, indent=1), encoding="utf-8")
     return path
 
 
@@ -324,6 +328,7 @@ class DashboardResult:
     full_reason: str = ""                          # why the last full drawing was needed
     drag: dict = field(default_factory=dict)       # steps, frames, fps, values drawn
     play: dict = field(default_factory=dict)       # a motion played: frames, fps, instants drawn
+    moves: list = field(default_factory=list)      # per move: page ms, kernel ms (wall, CPU), how it was drawn
 
     def summary(self):
         def stat(xs, f):
@@ -537,6 +542,7 @@ def _move(root, control):
 def _one_move(page, i, root, control, bound_s, result):
     """Move once and wait for a new figure; returns (ok, status_changed)."""
     status_before = _status(page, i)
+    counts_before = _draw_counts(_js(page, "(i) => window.__ctlibHelpers.drawn(i)", i))
     _js(page, "(i) => window.__ctlibHelpers.arm(i)", i)
     t0 = time.perf_counter()
     before_value = _move(root, control)
@@ -581,6 +587,14 @@ def _one_move(page, i, root, control, bound_s, result):
             result.kernel_cpu_ms.append(drawn["update_cpu_ms"] + drawn["draw_cpu_ms"])
         result.redraws = (f"{drawn.get('full_draws', '?')} full / {drawn.get('axes_draws', 0)} axes / "
                           f"{drawn.get('blits', '?')} blit")
+        counts = _draw_counts(drawn)
+        kind = next((name for name, a, b in zip(("full", "axes", "blit"), counts, counts_before) if a > b), "?")
+        if probe["tInput"] is not None:
+            result.moves.append({"page_ms": round(probe["tChanged"] - probe["tInput"], 1),
+                                 "kernel_ms": round(result.kernel_ms[-1], 1),
+                                 "kernel_cpu_ms": (round(result.kernel_cpu_ms[-1], 1)
+                                                   if len(result.kernel_cpu_ms) == len(result.kernel_ms) else None),
+                                 "drawn": kind})
         if drawn.get("full_reason"):
             result.full_reason = drawn["full_reason"]
     if "⚠" in (status or ""):
@@ -588,6 +602,11 @@ def _one_move(page, i, root, control, bound_s, result):
                                f"{status[:200]!r}")
         return False, status != status_before
     return True, status != status_before
+
+
+def _draw_counts(drawn):
+    """(full drawings, axes-only drawings, blits) a dashboard reported so far."""
+    return tuple((drawn or {}).get(k) or 0 for k in ("full_draws", "axes_draws", "blits"))
 
 
 def _readout_tolerance(text):
@@ -819,6 +838,20 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                 f"(target ≤ {kernel_ms})") if kernel else ""
         lines.append(f"All moves ({len(page)}): slider → changed figure median {statistics.median(page):.0f} ms "
                      f"(target ≤ {target_ms}), p95 {p95:.0f} ms (target ≤ {p95_ms}){kern}.")
+        by_kind = {}
+        for nb in results:
+            for d in nb.dashboards:
+                for m in d.moves:
+                    by_kind.setdefault(m["drawn"], []).append(m)
+        if by_kind:
+            def part(kind, ms):
+                page_ms = sorted(m["page_ms"] for m in ms)
+                kern = [m["kernel_ms"] for m in ms]
+                return (f"{kind} {len(ms)} (median {statistics.median(page_ms):.0f}, "
+                        f"p95 {page_ms[min(len(page_ms) - 1, round(0.95 * (len(page_ms) - 1)))]:.0f} ms; "
+                        f"kernel median {statistics.median(kern):.0f} ms)")
+            lines.append("The moves by how the kernel drew them (moves.json has each): "
+                         + ", ".join(part(k, by_kind[k]) for k in ("blit", "axes", "full", "?") if k in by_kind) + ".")
         if cpu_medians:
             lines.append(f"Kernel CPU time per move (the kernel's thread; Chromium and JupyterLab share the "
                          f"cores and lengthen the wall time above): {sum(m <= kernel_ms for m in cpu_medians)} "
