@@ -222,7 +222,8 @@ def test_png_bytes_is_the_image():
 
 @pytest.mark.parametrize("now, old, want", [
     ((0.0, 1.0), (0.0, 1.2), (0.0, 1.2)),            # inside and fills half: kept
-    ((0.0, 0.4), (0.0, 1.2), (0.0, 0.4)),            # fills less than half: taken
+    ((0.0, 0.4), (0.0, 1.0), (0.0, 1.0)),            # fills more than a third: kept
+    ((0.0, 0.3), (0.0, 1.2), (0.0, 0.3)),            # fills less than a third: taken
     ((-1.0, 5.0), (-2.0, 4.0), (-2.0, 6.2)),         # passes on top: grows there, the bottom stays
     ((-3.0, 4.0), (-2.0, 4.0), (-4.4, 4.0)),         # passes at the bottom
     ((10.0, 11.0), (0.0, 2.0), (10.0, 11.2)),        # moved away: taken, with room where it passed
@@ -235,7 +236,7 @@ def test_sticky_limits(now, old, want):
 @pytest.mark.parametrize("now, data, old, want", [
     ((-0.1, 1.1), (0.0, 1.0), (0.0, 1.05), (0.0, 1.05)),      # only the pad passes: kept
     ((-0.1, 1.3), (0.0, 1.2), (0.0, 1.05), (0.0, 1.58)),      # the data pass on top: only the top grows
-    ((-0.1, 0.5), (0.0, 0.4), (0.0, 1.5), (-0.1, 0.5)),       # spans less than half: taken, as asked
+    ((-0.1, 0.5), (0.0, 0.4), (0.0, 2.0), (-0.1, 0.5)),       # spans less than a third: taken, as asked
 ])
 def test_sticky_limits_keep_the_axis_while_the_data_fit(now, data, old, want):
     assert np.allclose(canvas.sticky(now, old, data=data), want)

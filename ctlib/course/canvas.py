@@ -48,16 +48,20 @@ def png_bytes(rgba, level=1):
             + chunk(b"IDAT", data) + chunk(b"IEND", b""))
 
 
-def sticky(now, old, log=False, margin=0.2, data=None):
+def sticky(now, old, log=False, margin=0.2, data=None, fill=1 / 3):
     """The limits to show, given those ``update`` asks for (``now``) and those shown (``old``).
 
     ``data`` is the range the data take inside ``now`` (``now`` less its pad; default
-    ``now``).  ``old`` while the data lie inside it and ``now`` spans at least half of it.
-    When the data pass ``old`` on a side, that side grows to ``margin`` of ``now``'s span
-    beyond ``now`` and the other side stays, if ``now`` still spans half of the result;
-    otherwise (and when ``now`` spans less than half of ``old``) ``now`` is taken, with the
-    margin on the sides where the data pass ``old``.  In decades on a log axis.  Non-finite
-    or, on a log axis, non-positive limits are taken as they are.
+    ``now``).  ``old`` while the data lie inside it and ``now`` spans at least ``fill`` of
+    it.  When the data pass ``old`` on a side, that side grows to ``margin`` of ``now``'s
+    span beyond ``now`` and the other side stays, if ``now`` still spans ``fill`` of the
+    result; otherwise (and when ``now`` spans less than ``fill`` of ``old``) ``now`` is
+    taken, with the margin on the sides where the data pass ``old``.  In decades on a log
+    axis.  Non-finite or, on a log axis, non-positive limits are taken as they are.
+
+    ``fill`` = 1/3 lets a slider wiggle between two steps whose data differ by up to
+    about 2.8 times (one step of limits rounded to 1, 2 or 5 x 10^k) without the axis
+    jumping back and forth; the data then fill at least a third of it.
     """
     (a, b), (c, d) = sorted(now), sorted(old)
     p, q = sorted(data) if data is not None else (a, b)
@@ -67,12 +71,12 @@ def sticky(now, old, log=False, margin=0.2, data=None):
     fa, fb, fc, fd, fp, fq = (there(x) for x in (a, b, c, d, p, q))
     span = fb - fa
     below, above = fp < fc, fq > fd                # where the data leave the limits shown
-    if not (below or above) and span >= 0.5 * (fd - fc):
+    if not (below or above) and span >= fill * (fd - fc):
         return old
     lo, hi = (fa - margin * span if below else fa), (fb + margin * span if above else fb)
     if below or above:                          # the data left: grow on that side, keep the other
         grown = (min(lo, fc) if below else fc, max(hi, fd) if above else fd)
-        if span >= 0.5 * (grown[1] - grown[0]):
+        if span >= fill * (grown[1] - grown[0]):
             lo, hi = grown
     out = (float(back(lo)), float(back(hi)))
     return out[::-1] if now[0] > now[1] else out
@@ -486,12 +490,12 @@ class LiveFigure:
         self._draw_animated()
 
     def _keep_limits(self):
-        """Axes keep the limits they show while the new data fit them and fill half of them.
+        """Axes keep the limits they show while the new data fit them and fill a third of them.
 
         ``update`` may refit its axes at every call; a slider's small step then changes
         the limits a little, which would cost a full drawing (tens of ms more) and make
         the axes jitter.  So the shown limits stay while the data lie inside them and the
-        limits ``update`` asks for span at least half of them.  The data are what
+        limits ``update`` asks for span at least a third of them.  The data are what
         :func:`ctlib.course.figures.fit_limits` fitted the y limits to, if it set them
         (its pad may pass the limits shown), else the limits asked for.  When the data
         leave an axis, it grows 20 % beyond them on that side, so that the next small
