@@ -351,6 +351,39 @@ def test_a_changed_text_is_drawn_again_not_taken_from_its_sprite():
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_text_moved_or_restyled_is_drawn_where_and_as_it_is_now(monkeypatch):
+    from matplotlib.text import Text
+    fig, (ax,) = figures.new_figure(1, 1)
+    t = np.linspace(0.0, 1.0, 50)
+    line, = ax.plot(t, t)
+    note = ax.text(0.2, 0.5, "a note", fontsize=9)             # in data coordinates
+    title = ax.set_title("fixed", fontsize=9)
+    figures.style(ax, "t (s)", "y (m)", legend=None)
+
+    def update(x=0.2, size=9.0, colour="black", top=1.0):
+        note.set_position((x, 0.5))
+        note.set_fontsize(size)
+        title.set_color(colour)
+        line.set_ydata(top * t)
+        ax.set_ylim(-0.05, top + 0.05)
+    dash = dashboards.Dashboard(update, fig, x=(0.2, 0.0, 1.0, 0.1), size=(9.0, 6.0, 14.0, 1.0),
+                                colour=["black", "tab:red"], top=(1.0, 0.5, 3.0, 0.5))
+    dash.widget()
+    dash.live.sticky_limits = False
+    laid = []
+    extent = Text.get_window_extent
+    monkeypatch.setattr(Text, "get_window_extent", lambda self, *a, **k: (laid.append(self), extent(self, *a, **k))[1])
+    dash.controls["x"].value = 0.5               # moved
+    assert note in laid
+    laid.clear()
+    dash.refresh()                               # the same values: nothing laid out again
+    assert dash.blits >= 2 and note not in laid and title not in laid
+    for name, value in (("x", 0.7), ("size", 12.0), ("colour", "tab:red"), ("top", 2.0)):
+        dash.controls[name].value = value        # moved, bigger, red, new limits: the data transform
+        assert_same_picture(np.asarray(dash.fig.canvas.buffer_rgba()).copy(), agg_picture(dash))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
 def test_in_a_kernel_one_message_gives_one_frame(monkeypatch):
     """Controls that move each other within one message: each update runs, one drawing follows."""
     import types

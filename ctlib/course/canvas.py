@@ -94,7 +94,7 @@ class _Sprites:
     """
 
     def __init__(self):
-        self._cache = {}                          # id(artist) -> (key, rows, cols, colour * alpha, 1 - alpha)
+        self._cache = {}          # id(artist) -> (key, place, rows, cols, colour * alpha, 1 - alpha)
         self._renderer = None
 
     @staticmethod
@@ -108,14 +108,32 @@ class _Sprites:
                     artist.get_bbox_patch() is not None, artist.get_zorder())
         return (tuple(np.round(box.bounds, 3)), what)
 
+    @staticmethod
+    def _place(artist, renderer):
+        """What else fixes a text's pixels, read without laying the text out (None: a legend,
+        or a text whose transform is not affine: its box is asked for each time).
+
+        Its position and transform, with the key's text, font, size, rotation and
+        alignment, fix its box; asking matplotlib for the box (the layout) costs 0.3 ms.
+        """
+        if isinstance(artist, Legend) or not artist.get_transform().is_affine:
+            return None
+        return (tuple(artist.get_unitless_position()), artist.get_transform().get_matrix().tobytes(),
+                artist.get_rotation_mode(), artist.get_linespacing(), artist.get_wrap(),
+                artist.get_transform_rotates_text(), renderer.width, renderer.height, renderer.dpi)
+
     def draw(self, artist, canvas):
         renderer = canvas.get_renderer()
-        box = artist.get_window_extent(renderer)
-        key = self._key(artist, box)
+        place = self._place(artist, renderer)
         hit = self._cache.get(id(artist))
-        if hit is None or hit[0] != key:
-            hit = self._cache[id(artist)] = (key, *self._render(artist, box, renderer))
-        _, rows, cols, paint, keep = hit
+        if (place is None or hit is None or hit[1] != place
+                or hit[0][1] != self._key(artist, Bbox.unit())[1]):
+            box = artist.get_window_extent(renderer)
+            key = self._key(artist, box)
+            if hit is None or hit[0] != key:
+                hit = (key, place, *self._render(artist, box, renderer))
+            self._cache[id(artist)] = hit = (hit[0], place, *hit[2:])
+        _, _, rows, cols, paint, keep = hit
         if paint is None:
             return
         dst = np.asarray(canvas.buffer_rgba())[rows, cols, :3]
