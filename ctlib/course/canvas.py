@@ -30,7 +30,7 @@ __all__ = ["LiveFigure", "png_bytes", "sticky", "shown_tick_labels"]
 def png_bytes(rgba, level=1):
     """PNG bytes of an RGBA image (an ``(h, w, 4)`` uint8 array), written for speed.
 
-    No row filter and run-length zlib at ``level``: about 9 ms for a 820 x 950 frame that is
+    No row filter and run-length zlib at ``level``: about 5 ms for a 820 x 950 frame that is
     mostly zero (a blit's diff frame), where PIL's adaptive filters at level 6 take about 40.
     """
     rgba = np.asarray(rgba, dtype=np.uint8)
@@ -94,26 +94,25 @@ class _Sprites:
     """
 
     def __init__(self):
-        self._cache = {}          # id(artist) -> (key, place, rows, cols, colour * alpha, 1 - alpha)
+        self._cache = {}      # id(artist) -> (what, bounds, place, rows, cols, colour * alpha, 1 - alpha)
         self._renderer = None
 
     @staticmethod
-    def _key(artist, box):
+    def _what(artist):
+        """What a sprite shows: the text, colour and font (a legend: those of its entries)."""
         if isinstance(artist, Legend):
-            what = tuple((t.get_text(), str(t.get_color()), hash(t.get_fontproperties()))
+            return tuple((t.get_text(), str(t.get_color()), hash(t.get_fontproperties()))
                          for t in artist.get_texts())
-        else:
-            what = (artist.get_text(), str(artist.get_color()), hash(artist.get_fontproperties()),
-                    artist.get_rotation(), artist.get_alpha(), artist.get_ha(), artist.get_va(),
-                    artist.get_bbox_patch() is not None, artist.get_zorder())
-        return (tuple(np.round(box.bounds, 3)), what)
+        return (artist.get_text(), str(artist.get_color()), hash(artist.get_fontproperties()),
+                artist.get_rotation(), artist.get_alpha(), artist.get_ha(), artist.get_va(),
+                artist.get_bbox_patch() is not None, artist.get_zorder())
 
     @staticmethod
     def _place(artist, renderer):
-        """What else fixes a text's pixels, read without laying the text out (None: a legend,
-        or a text whose transform is not affine: its box is asked for each time).
+        """Where a text lies, read without laying it out (None: a legend, or a text whose
+        transform is not affine; their box is asked for each time).
 
-        Its position and transform, with the key's text, font, size, rotation and
+        Its position and transform, with :meth:`_what`'s text, font, size, rotation and
         alignment, fix its box; asking matplotlib for the box (the layout) costs 0.3 ms.
         """
         if isinstance(artist, Legend) or not artist.get_transform().is_affine:
@@ -124,16 +123,15 @@ class _Sprites:
 
     def draw(self, artist, canvas):
         renderer = canvas.get_renderer()
-        place = self._place(artist, renderer)
+        what, place = self._what(artist), self._place(artist, renderer)
         hit = self._cache.get(id(artist))
-        if (place is None or hit is None or hit[1] != place
-                or hit[0][1] != self._key(artist, Bbox.unit())[1]):
+        if hit is None or hit[0] != what or place is None or hit[2] != place:
             box = artist.get_window_extent(renderer)
-            key = self._key(artist, box)
-            if hit is None or hit[0] != key:
-                hit = (key, place, *self._render(artist, box, renderer))
-            self._cache[id(artist)] = hit = (hit[0], place, *hit[2:])
-        _, _, rows, cols, paint, keep = hit
+            bounds = tuple(np.round(box.bounds, 3))
+            if hit is None or hit[:2] != (what, bounds):          # new text or a new box: draw it
+                hit = (what, bounds, place, *self._render(artist, box, renderer))
+            self._cache[id(artist)] = hit = (what, bounds, place, *hit[3:])
+        rows, cols, paint, keep = hit[3:]
         if paint is None:
             return
         dst = np.asarray(canvas.buffer_rgba())[rows, cols, :3]

@@ -571,7 +571,7 @@ def _one_move(page, i, root, control, bound_s, result):
     result.wall_ms.append(wall)
     if probe["tInput"] is not None:
         result.page_ms.append(probe["tChanged"] - probe["tInput"])
-    # the status is sent before the figure (ctlib's Dashboard); allow a moment anyway
+    # the status is sent right after the figure (ctlib's Dashboard._present): wait for it
     try:
         page.wait_for_function("([i, s]) => window.__ctlibHelpers.status(i) !== s",
                                arg=[i, status_before], timeout=1000)
