@@ -221,7 +221,7 @@ def test_png_bytes_is_the_image():
 
 
 @pytest.mark.parametrize("now, old, want", [
-    ((0.0, 1.0), (0.0, 1.2), (0.0, 1.2)),            # inside and fills half: kept
+    ((0.0, 1.0), (0.0, 1.2), (0.0, 1.2)),            # inside and fills most of it: kept
     ((0.0, 0.4), (0.0, 1.0), (0.0, 1.0)),            # fills more than a third: kept
     ((0.0, 0.3), (0.0, 1.2), (0.0, 0.3)),            # fills less than a third: taken
     ((-1.0, 5.0), (-2.0, 4.0), (-2.0, 6.2)),         # passes on top: grows there, the bottom stays
