@@ -211,14 +211,13 @@ def test_an_html_export_shows_the_figure(tmp_path):
                 assert canvas and canvas[0]["_data_url"].startswith("data:image/png;base64,")
 
 
-def as_drawn(frame, shape):
-    """What ipympl's page draws from a frame: the frame over a transparent picture of ``shape`` at its top left."""
+def test_png_bytes_is_the_image():
     from PIL import Image
     import io
-    img = np.asarray(Image.open(io.BytesIO(frame)))
-    page = np.zeros(shape, np.uint8)
-    page[:img.shape[0], :img.shape[1]] = img
-    return page
+    rng = np.random.default_rng(1)
+    img = rng.integers(0, 256, size=(37, 53, 4), dtype=np.uint8)
+    img[5:20] = 0                                   # a diff frame is mostly zero
+    assert np.array_equal(np.asarray(Image.open(io.BytesIO(canvas.png_bytes(img)))), img)
 
 
 @pytest.mark.parametrize("now, old, want", [
@@ -322,6 +321,8 @@ def test_new_limits_keep_the_layout_unless_tick_labels_need_room(monkeypatch):
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
 def test_a_blit_sends_the_changed_pixels_as_a_diff_frame():
+    from PIL import Image
+    import io
     dash, _ = _ramp_dashboard()
     canvas = dash.widget().children[1]
     sent = []
@@ -331,8 +332,8 @@ def test_a_blit_sends_the_changed_pixels_as_a_diff_frame():
     before = np.asarray(canvas.buffer_rgba()).copy()
     dash.controls["k"].value = 1.2               # a blit: only what changed, zero elsewhere
     assert dash.blits == 1 and canvas._image_mode == "diff" and len(sent) == 2
+    frame = np.asarray(Image.open(io.BytesIO(sent[-1])))
     after = np.asarray(canvas.buffer_rgba())
-    frame = as_drawn(sent[-1], after.shape)
     changed = (after != before).any(axis=2)
     assert changed.any() and np.array_equal(frame[changed], after[changed]) and not frame[~changed].any()
 
@@ -437,6 +438,8 @@ def _two_panels(text=None, both=False, legend=None):
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
 def test_new_limits_of_one_panel_redraw_that_panel_only(monkeypatch):
+    from PIL import Image
+    import io
     monkeypatch.setattr(dashboards.LiveFigure, "left_room_px", 0)   # no room kept at the left edge
     dash, axes = _two_panels()
     canvas = dash.live.canvas
@@ -456,7 +459,7 @@ def test_new_limits_of_one_panel_redraw_that_panel_only(monkeypatch):
     assert dash.axes_draws == 2 and canvas._image_mode == "diff" and len(sent) == 2
     after = np.asarray(canvas.buffer_rgba()).copy()
     assert_same_picture(after, agg_picture(dash))
-    frame = as_drawn(sent[-1], after.shape)
+    frame = np.asarray(Image.open(io.BytesIO(sent[-1])))
     changed = (after != before).any(axis=2)
     assert changed.any() and np.array_equal(frame[changed], after[changed]) and not frame[~changed].any()
     position = axes[1].get_position().bounds
