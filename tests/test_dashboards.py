@@ -211,13 +211,14 @@ def test_an_html_export_shows_the_figure(tmp_path):
                 assert canvas and canvas[0]["_data_url"].startswith("data:image/png;base64,")
 
 
-def test_png_bytes_is_the_image():
+def as_drawn(frame, shape):
+    """What ipympl's page draws from a frame in its "full" mode: the frame on a cleared canvas of ``shape``."""
     from PIL import Image
     import io
-    rng = np.random.default_rng(1)
-    img = rng.integers(0, 256, size=(37, 53, 4), dtype=np.uint8)
-    img[5:20] = 0                                   # a diff frame is mostly zero
-    assert np.array_equal(np.asarray(Image.open(io.BytesIO(canvas.png_bytes(img)))), img)
+    img = np.asarray(Image.open(io.BytesIO(frame)))
+    page = np.zeros(shape, np.uint8)
+    page[:img.shape[0], :img.shape[1]] = img
+    return page
 
 
 @pytest.mark.parametrize("now, old, want", [
@@ -320,22 +321,18 @@ def test_new_limits_keep_the_layout_unless_tick_labels_need_room(monkeypatch):
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
-def test_a_blit_sends_the_changed_pixels_as_a_diff_frame():
-    from PIL import Image
-    import io
+def test_every_frame_is_the_whole_picture():
+    # a frame the page loses (the next one arrived while it was loading) must not matter
     dash, _ = _ramp_dashboard()
     canvas = dash.widget().children[1]
     sent = []
     canvas.send_binary = sent.append
-    dash.controls["k"].value = 1.1               # a full drawing: the whole picture
-    assert canvas._image_mode == "full" and len(sent) == 1
-    before = np.asarray(canvas.buffer_rgba()).copy()
-    dash.controls["k"].value = 1.2               # a blit: only what changed, zero elsewhere
-    assert dash.blits == 1 and canvas._image_mode == "diff" and len(sent) == 2
-    frame = np.asarray(Image.open(io.BytesIO(sent[-1])))
-    after = np.asarray(canvas.buffer_rgba())
-    changed = (after != before).any(axis=2)
-    assert changed.any() and np.array_equal(frame[changed], after[changed]) and not frame[~changed].any()
+    for k in (1.1, 1.2, 1.3):                    # a full drawing, then blits
+        dash.controls["k"].value = k
+        assert canvas._image_mode == "full"
+        assert np.array_equal(as_drawn(sent[-1], np.asarray(canvas.buffer_rgba()).shape),
+                              np.asarray(canvas.buffer_rgba()))
+    assert dash.blits == 2 and len(sent) == 3
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
@@ -438,8 +435,6 @@ def _two_panels(text=None, both=False, legend=None):
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
 def test_new_limits_of_one_panel_redraw_that_panel_only(monkeypatch):
-    from PIL import Image
-    import io
     monkeypatch.setattr(dashboards.LiveFigure, "left_room_px", 0)   # no room kept at the left edge
     dash, axes = _two_panels()
     canvas = dash.live.canvas
@@ -454,14 +449,11 @@ def test_new_limits_of_one_panel_redraw_that_panel_only(monkeypatch):
     assert_same_picture(after, agg_picture(dash))
     rows = slice(top[0], top[1])                 # the upper panel's pixels were left alone
     assert np.array_equal(after[rows], before[rows])
-    before = after
-    dash.controls["k"].value = 0.7               # again: a diff frame of the changed pixels
-    assert dash.axes_draws == 2 and canvas._image_mode == "diff" and len(sent) == 2
+    dash.controls["k"].value = 0.7               # again: the frame sent is the whole new picture
+    assert dash.axes_draws == 2 and canvas._image_mode == "full" and len(sent) == 2
     after = np.asarray(canvas.buffer_rgba()).copy()
     assert_same_picture(after, agg_picture(dash))
-    frame = np.asarray(Image.open(io.BytesIO(sent[-1])))
-    changed = (after != before).any(axis=2)
-    assert changed.any() and np.array_equal(frame[changed], after[changed]) and not frame[~changed].any()
+    assert np.array_equal(as_drawn(sent[-1], after.shape), after)
     position = axes[1].get_position().bounds
     dash.controls["k"].value = 5000.0            # "5000" is wider: its label moves into the margin
     assert dash.axes_draws == 3 and axes[1].get_position().bounds == position

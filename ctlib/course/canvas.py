@@ -6,14 +6,13 @@
 * Limits stick while the data fit them (:func:`sticky`), so small steps need no full drawing;
   when they change, only the axes concerned are drawn again.
 * Texts and legends are drawn once and blended from kept sprites while they stay the same.
-* Frames are PNG-encoded by :func:`png_bytes`, faster than matplotlib's own encoder.
+* Every frame is the whole picture (a lost frame is then harmless), encoded by
+  :func:`ctlib.course.png.frame_png` in 1-3 ms.
 """
 from __future__ import annotations
 
 import base64
-import struct
 import warnings
-import zlib
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
@@ -23,29 +22,9 @@ from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
 from .figures import fitted_range
+from .png import frame_png, png_bytes, prepare
 
-__all__ = ["LiveFigure", "png_bytes", "sticky", "shown_tick_labels"]
-
-
-def png_bytes(rgba, level=1):
-    """PNG bytes of an RGBA image (an ``(h, w, 4)`` uint8 array), written for speed.
-
-    No row filter and run-length zlib at ``level``: about 5 ms for a 820 x 950 frame that is
-    mostly zero (a blit's diff frame), where PIL's adaptive filters at level 6 take about 40.
-    """
-    rgba = np.asarray(rgba, dtype=np.uint8)
-    h, w, _ = rgba.shape
-    rows = np.empty((h, 1 + 4 * w), np.uint8)          # each row: filter byte 0, then pixels
-    rows[:, 0] = 0
-    rows[:, 1:] = rgba.reshape(h, 4 * w)
-    packer = zlib.compressobj(level, zlib.DEFLATED, 15, 8, zlib.Z_RLE)
-    data = packer.compress(rows) + packer.flush()      # zlib reads the array's memory: no copy
-
-    def chunk(tag, body):
-        return struct.pack(">I", len(body)) + tag + body + struct.pack(">I", zlib.crc32(tag + body))
-
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
-            + chunk(b"IDAT", data) + chunk(b"IEND", b""))
+__all__ = ["LiveFigure", "sticky", "shown_tick_labels"]
 
 
 def sticky(now, old, log=False, margin=0.2, data=None, fill=1 / 3):
@@ -598,6 +577,7 @@ class LiveFigure:
         From then on frames are sent as they are drawn and the picture is not kept up.
         """
         canvas = self.canvas
+        prepare()                               # the encoder of the frames to come (compiled once)
         self._mark_animated()
         FigureCanvasAgg.draw(canvas)            # the Agg drawing alone (no frame): _on_draw runs
         self.full_draws += 1
@@ -615,33 +595,30 @@ _CANVAS = None
 
 
 def _fast_canvas():
-    """ipympl's canvas widget, sending its frames as :func:`png_bytes` (made once)."""
+    """ipympl's canvas widget, sending its frames as :mod:`ctlib.course.png` writes them (made once)."""
     global _CANVAS
     if _CANVAS is None:
         from ipympl.backend_nbagg import Canvas
 
         class FastCanvas(Canvas):
-            """ipympl's ``Canvas`` whose frames are encoded by :func:`png_bytes`.
+            """ipympl's ``Canvas`` that sends every frame whole, encoded by :func:`~ctlib.course.png.frame_png`.
 
-            The same frame as matplotlib's ``get_diff_image`` (webagg): the whole picture
-            after a full drawing, else only the pixels that changed (zero elsewhere).
+            matplotlib's ``get_diff_image`` (webagg) sends, after a blit, only the pixels that
+            changed.  But ipympl's page shows a frame by loading it as an image, and a frame
+            that arrives while the one before is still loading replaces it: a lost difference
+            leaves pixels of an older picture on the page (seen in Chromium: 1-7 of 150
+            frames lost while a test moved 4.2's sliders, and thousands of stale pixels).  A
+            whole frame makes the one before it irrelevant, so the newest frame always wins.
             """
 
             def get_diff_image(self):
                 if not self._png_is_old:
                     return None
                 pixels = np.asarray(self.get_renderer().buffer_rgba())
-                now = pixels.view(np.uint32).squeeze(2)
-                if (self._force_full or now.shape != self._last_buff.shape
-                        or (pixels[:, :, 3] != 255).any()):
-                    self.set_image_mode("full")
-                    out = now
-                else:
-                    self.set_image_mode("diff")
-                    out = np.where(now != self._last_buff, now, 0)
-                self._last_buff = now.copy()
+                self.set_image_mode("full")
+                self._last_buff = pixels.view(np.uint32).squeeze(2)   # (read by ipympl's own data URL)
                 self._force_full = self._png_is_old = False
-                return png_bytes(out.view(np.uint8).reshape(*out.shape, 4))
+                return frame_png(pixels)
 
         _CANVAS = FastCanvas
     return _CANVAS

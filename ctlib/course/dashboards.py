@@ -57,7 +57,8 @@ import time
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from .canvas import LiveFigure, png_bytes
+from .canvas import LiveFigure
+from .png import png_bytes
 
 __all__ = ["Dashboard", "control", "LIVE"]
 

@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from .. import arms, cartesian, controllers, paths, simulate
-from . import setups
+from . import png, setups
 
 __all__ = ["warm"]
 
@@ -37,7 +37,7 @@ def _joint_laws(arm):
 
 def warm(verbose=True):
     """Run every built-in law once on each planar arm of the course, the Cartesian set-ups and the
-    PUMA 560's loop (a few steps each); returns seconds."""
+    PUMA 560's loop (a few steps each), and compile the live figures' frame encoder; returns seconds."""
     start = time.perf_counter()
     planar = arms.two_link_planar()
     for arm in (planar, arms.two_link_polar(), arms.three_link_planar()):
@@ -66,6 +66,7 @@ def warm(verbose=True):
              t_final=0.02, dt=0.005)
     if verbose:
         print(f"ctlib warm: {puma.name}: loop ready ({time.perf_counter() - t0:.1f} s)", flush=True)
+    png.prepare(verbose=False)        # the live figures' frame encoder (about 2 s the first time)
     return time.perf_counter() - start
 
 
