@@ -109,6 +109,13 @@ class Server:
             body = r.read()
         return json.loads(body) if body else None
 
+    def connection_file(self, path, base):
+        """The connection file of the kernel of the notebook ``path`` (under ``base``/runtime, see ``workspace``)."""
+        kernels = [s["kernel"]["id"] for s in self.api("GET", "/api/sessions") if s.get("path") == path]
+        if not kernels:
+            raise RuntimeError(f"no kernel runs {path}")
+        return Path(base) / "runtime" / f"kernel-{kernels[0]}.json"
+
     def shutdown_kernels_of(self, path):
         """Delete the sessions (and so the kernels) opened on ``path`` (Lab keeps them otherwise)."""
         try:
@@ -188,6 +195,8 @@ def workspace(tmp_path_factory, browser_requirements):
         # the kernels import ctlib from this working tree
         "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
         "PYDEVD_DISABLE_FILE_VALIDATION": "1",
+        # the kernels' connection files, for a second client (nbdriver.stale_pixels)
+        "JUPYTER_RUNTIME_DIR": str(base / "runtime"),
     })
     return {"base": base, "serve": serve, "env": env}
 
@@ -250,6 +259,7 @@ def page(browser):
     context = browser.new_context(viewport={"width": 1280, "height": 900})
     try:
         pg = context.new_page()
+        pg.add_init_script(nbdriver.IMAGE_COUNTER)     # counts the frames a page drops
         pg.set_default_timeout(30_000)
         yield pg
     finally:

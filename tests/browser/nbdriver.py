@@ -868,3 +868,106 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                  "or a live canvas's pixels); kernel: the Dashboard's own timing of update + redraw (wall, and the kernel thread's CPU time); "
                  "wall: Python, key press → wait_for_function returned.")
     return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- what the page shows
+#: An init script: counts the frames ipympl's page loads as images, and those it drops (a new
+#: frame set while the one before was still loading).  ``window.__ctlibImages``.
+IMAGE_COUNTER = r"""
+(() => {
+  const counts = window.__ctlibImages = {frames: 0, loaded: 0, dropped: 0};
+  const src = Object.getOwnPropertyDescriptor(HTMLImageElement.prototype, 'src');
+  Object.defineProperty(HTMLImageElement.prototype, 'src', {
+    configurable: true,
+    get() { return src.get.call(this); },
+    set(v) {
+      if (typeof v === 'string' && v.startsWith('blob:')) {     // ipympl's frames (object URLs)
+        counts.frames++;
+        if (this.__ctlibLoading) counts.dropped++;
+        this.__ctlibLoading = true;
+        if (!this.__ctlibCounted) {
+          this.__ctlibCounted = true;
+          const done = () => { this.__ctlibLoading = false; };
+          this.addEventListener('load', () => { counts.loaded++; done(); });
+          this.addEventListener('error', done);
+        }
+      }
+      src.set.call(this, v);
+    }});
+})();
+"""
+
+_KERNEL_PICTURES = r"""
+import gc as _gc, json as _json, numpy as _np
+from ctlib.course.canvas import LiveFigure as _LF
+from ctlib.course.png import png_bytes as _png
+_out = []
+for _k, _live in enumerate(o for o in _gc.get_objects() if isinstance(o, _LF)):
+    _p = {folder!r} + f"/kernel-{{_k}}.png"
+    open(_p, "wb").write(_png(_np.asarray(_live.canvas.buffer_rgba())))
+    _out.append(_p)
+print(_json.dumps(_out))
+"""
+
+
+def kernel_run(connection_file, code, timeout_s=60):
+    """Run ``code`` in a live kernel (a second client beside the page's); its printed text."""
+    import jupyter_client
+
+    client = jupyter_client.BlockingKernelClient(connection_file=str(connection_file))
+    client.load_connection_file()
+    client.start_channels()
+    try:
+        msg_id, out = client.execute(code, store_history=False), []
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            msg = client.get_iopub_msg(timeout=max(0.1, deadline - time.monotonic()))
+            if msg["parent_header"].get("msg_id") != msg_id:
+                continue
+            kind = msg["msg_type"]
+            if kind == "stream":
+                out.append(msg["content"]["text"])
+            elif kind == "error":
+                raise RuntimeError(f"{msg['content']['ename']}: {msg['content']['evalue']}")
+            elif kind == "status" and msg["content"]["execution_state"] == "idle":
+                return "".join(out)
+        raise TimeoutError(f"the kernel did not answer within {timeout_s} s")
+    finally:
+        client.stop_channels()
+
+
+def stale_pixels(page, connection_file, folder, settle_s=1.0):
+    """Compare each live canvas in the page with the kernel's picture of it; (problems, counts).
+
+    After the moves, the page must show exactly what the kernel drew last: a frame the page
+    dropped must leave no pixels of an older picture.  A page canvas is matched with the
+    kernel's :class:`~ctlib.course.canvas.LiveFigure` of its size that it is closest to (a
+    figure that is not a dashboard's has none and is skipped); more than 2 levels of 255 off
+    in any channel counts as a different pixel.
+    """
+    import base64
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    page.wait_for_timeout(int(1000 * settle_s))
+    urls = page.evaluate("""() => Array.from(document.querySelectorAll('.jupyter-matplotlib-canvas-container'))
+        .map(box => box.querySelector('canvas')).filter(c => c && c.width > 50).map(c => c.toDataURL())""")
+    counts = page.evaluate("() => window.__ctlibImages || null")
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    paths = json.loads(kernel_run(connection_file, _KERNEL_PICTURES.format(folder=str(folder))).strip().splitlines()[-1])
+    kernel = [np.asarray(Image.open(p).convert("RGBA")).astype(int) for p in paths]
+    problems, compared = [], 0
+    for k, url in enumerate(urls):
+        shown = np.asarray(Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1]))).convert("RGBA")).astype(int)
+        off = [int((np.abs(pic - shown).max(axis=2) > 2).sum()) for pic in kernel if pic.shape == shown.shape]
+        if not off:
+            continue
+        compared += 1
+        if min(off) > 0:
+            problems.append(f"live canvas {k + 1} ({shown.shape[1]} x {shown.shape[0]}): {min(off)} pixels differ "
+                            "from the kernel's last picture (a dropped frame left stale pixels?)")
+    if compared == 0 and kernel:
+        problems.append(f"none of the page's {len(urls)} canvases matched the kernel's {len(kernel)} live figures")
+    return problems, dict(counts or {}, canvases_compared=compared)

@@ -47,6 +47,12 @@ def run_in_lab(page, lab, serve_dir, relpath, shot_dir, *, bound_s=BOUND_S, move
         result.problems += driven.problems
         result.dashboards = driven.dashboards
         result.timings.update(driven.timings)
+        if not result.all_problems():        # the page ends on the kernel's pictures, pixel for pixel
+            stale, counts = nbdriver.stale_pixels(page, lab.connection_file(relpath, serve_dir.parent),
+                                                  Path(shot_dir) / "pixels" / Path(relpath).stem)
+            result.problems += stale
+            result.timings["frames dropped by the page"] = f"{counts.get('dropped')} of {counts.get('frames')}"
+            result.timings["live canvases compared"] = counts["canvases_compared"]
         return result
     finally:
         result.timings["total_s"] = time.perf_counter() - t0
