@@ -426,7 +426,7 @@ class LiveFigure:
             return "cannot"                      # the drawing moved an axes (an aspect): draw it all
         self._regions.update({axes[k]: now[k] for k in changed})
         self._keep_background(key)
-        canvas.blit(self.fig.bbox)              # ipympl sends the pixels that changed
+        canvas.blit(self.fig.bbox)              # one frame: the whole picture (see _fast_canvas)
         return "drawn"
 
     def _draw_axes(self, ax, renderer):
@@ -533,7 +533,7 @@ class LiveFigure:
         else:
             canvas.restore_region(self._background)
             self._draw_animated()
-            canvas.blit(self.fig.bbox)          # ipympl sends only the pixels that changed
+            canvas.blit(self.fig.bbox)          # one frame: the whole picture (see _fast_canvas)
             self.blits += 1
 
     def _make_canvas(self):
