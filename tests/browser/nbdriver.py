@@ -806,7 +806,13 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
     ]
     page, kernel, fps, play_fps = [], [], [], []
     cpu_medians = []                              # per dashboard: the kernel thread's CPU time
+    wall_medians = []                             # per dashboard: the callback's wall time (the target's measure)
+    dropped = []                                  # per notebook: (frames the page dropped, frames)
     for nb in results:
+        if "frames dropped by the page" in nb.timings:
+            got = re.fullmatch(r"(\d+) of (\d+)", str(nb.timings["frames dropped by the page"]))
+            if got:
+                dropped.append((int(got[1]), int(got[2]), nb.timings.get("live canvases compared", 0)))
         if not nb.dashboards:
             lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) |" + " |" * 16)
         for d in nb.dashboards:
@@ -815,6 +821,8 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
             kernel += d.kernel_ms
             if d.kernel_cpu_ms:
                 cpu_medians.append(statistics.median(d.kernel_cpu_ms))
+            if d.kernel_ms:
+                wall_medians.append(statistics.median(d.kernel_ms))
             if d.drag.get("fps"):
                 fps.append(d.drag["fps"])
             if d.play.get("fps"):
@@ -852,6 +860,14 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                         f"kernel median {statistics.median(kern):.0f} ms)")
             lines.append("The moves by how the kernel drew them (moves.json has each): "
                          + ", ".join(part(k, by_kind[k]) for k in ("blit", "axes", "full", "?") if k in by_kind) + ".")
+        if wall_medians:
+            lines.append(f"Kernel callback per dashboard (wall time, the target's measure): "
+                         f"{sum(m <= kernel_ms for m in wall_medians)} of {len(wall_medians)} dashboards at most "
+                         f"{kernel_ms} ms (median of a dashboard's moves), worst {max(wall_medians):.0f} ms.")
+        if dropped:
+            lines.append(f"Frames the page dropped (a new one came while the one before loaded; harmless, as every "
+                         f"frame is whole): {sum(d for d, _, _ in dropped)} of {sum(n for _, n, _ in dropped)}; "
+                         f"live canvases equal to the kernel's picture after the moves: {sum(c for _, _, c in dropped)}.")
         if cpu_medians:
             lines.append(f"Kernel CPU time per move (the kernel's thread; Chromium and JupyterLab share the "
                          f"cores and lengthen the wall time above): {sum(m <= kernel_ms for m in cpu_medians)} "
