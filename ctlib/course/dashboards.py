@@ -221,9 +221,10 @@ class Dashboard:
         One slider message can change several controls (a control whose observer moves
         another), each calling ``update``.  Their frames would reach the page within
         microseconds, and ipympl's page shows a frame by loading it as an image: a frame
-        that arrives while the one before is still loading replaces it, and a lost *diff*
-        frame leaves the picture wrong.  So in a kernel the drawing waits for the end of
-        the message and is done once; with no kernel (a test, a script) it is done at once.
+        that arrives while the one before is still loading replaces it, so all but the last
+        would be work thrown away (harmless, as every frame is whole; see
+        :mod:`ctlib.course.canvas`).  So in a kernel the drawing waits for the end of the
+        message and is done once; with no kernel (a test, a script) it is done at once.
         """
         loop = getattr(getattr(_shell(), "kernel", None), "io_loop", None)
         if loop is None:

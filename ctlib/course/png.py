@@ -222,7 +222,7 @@ def _compiled(func):
 def frame_png(rgba):
     """PNG bytes of a whole RGBA picture (an ``(h, w, 4)`` uint8 array), written for speed.
 
-    About 1-3 ms for a dashboard's figure (zlib: 2.5-7 ms), and files about 1.2-1.6 times
+    About 1-2 ms for a dashboard's figure (zlib: 2.5-7 ms), in files 0.8-1.2 times the size of
     zlib's.  See the module's description for how.
     """
     rgba = _rgba(rgba)
