@@ -225,8 +225,11 @@ def voila(workspace, sigterm_as_interrupt):
     if importlib.util.find_spec("voila") is None:
         pytest.skip("Voila is not installed (it is in the test extra: pip install -e \".[test]\")")
     port, token = free_port(), secrets.token_hex(16)
+    runtime = workspace["base"] / "runtime"
+    runtime.mkdir(exist_ok=True)
     argv = [sys.executable, "-m", "voila", "--no-browser", "--Voila.ip=127.0.0.1", f"--port={port}",
             "--Voila.port_retries=0", f"--token={token}", "--show_tracebacks=True",
+            f"--Voila.connection_dir_root={runtime}",          # its kernels' connection files (stale_pixels)
             str(workspace["serve"])]
     server = None
     try:

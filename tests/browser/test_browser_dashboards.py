@@ -91,7 +91,7 @@ def voila_notebook():
 VOILA_RACE = "model not found"
 
 
-def voila_once(page, voila, relpath, report_dir):
+def voila_once(page, voila, relpath, report_dir, runtime_dir=None):
     result = nbdriver.NotebookResult(relpath, "voila")
     t0 = time.perf_counter()
     result.problems += nbdriver.open_in_voila(page, voila.base_url, voila.token, relpath, RUN_TIMEOUT_S)
@@ -101,12 +101,18 @@ def voila_once(page, voila, relpath, report_dir):
         result.problems += driven.problems
         result.dashboards = driven.dashboards
         result.timings.update(driven.timings)
+        kernels = sorted(Path(runtime_dir).glob("voila_*/kernel-*.json"), key=lambda f: f.stat().st_mtime) if runtime_dir else []
+        if kernels and not result.all_problems():     # the newest kernel is this page's (Voila runs one a page)
+            stale, counts = nbdriver.stale_pixels(page, kernels[-1], Path(report_dir) / "pixels" / "voila")
+            result.problems += stale
+            result.timings["frames dropped by the page"] = f"{counts.get('dropped')} of {counts.get('frames')}"
+            result.timings["live canvases compared"] = counts["canvases_compared"]
     else:
         result.problems += nbdriver.error_outputs(page)
     return result
 
 
-def test_a_notebook_as_a_voila_app(voila, page, report_dir):
+def test_a_notebook_as_a_voila_app(voila, page, workspace, report_dir):
     """Voila renders the lecture's notebook and its dashboards follow the sliders.
 
     Voila 0.5's page restores the kernel's widgets once, after all cells ran.  With a
@@ -124,7 +130,8 @@ def test_a_notebook_as_a_voila_app(voila, page, report_dir):
     console = []
     page.on("console", lambda m: console.append(f"{m.type}: {m.text}"[:300])
             if m.type in ("error", "warning") else None)
-    result = voila_once(page, voila, relpath, report_dir)
+    runtime = workspace["base"] / "runtime"
+    result = voila_once(page, voila, relpath, report_dir, runtime)
     if any(VOILA_RACE in p for p in result.all_problems()):
         first = result
         first.notebook = f"{relpath} (first load, retried)"
@@ -133,7 +140,7 @@ def test_a_notebook_as_a_voila_app(voila, page, report_dir):
             "first load:\n" + "\n".join(first.all_problems()) + "\n\nbrowser console:\n"
             + "\n".join(console[-40:]) + "\n")
         print("Voila: first load lost a widget model; reloading once. Console:\n" + "\n".join(console[-20:]))
-        result = voila_once(page, voila, relpath, report_dir)
+        result = voila_once(page, voila, relpath, report_dir, runtime)
         result.timings["retries"] = 1
     (Path(report_dir) / "voila-console.txt").write_text("\n".join(console) + "\n")
     RESULTS.append(result)
