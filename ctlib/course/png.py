@@ -125,10 +125,22 @@ def _copies(out, pos, acc, nacc, left, dist, len_code, len_bits):
     return pos, acc, nacc
 
 
-def _zeros(out, pos, acc, nacc, n, lit_code, lit_bits, len_code, len_bits):
-    """``n`` (whole pixels: 4 or more) zero bytes: a literal 0, then copies of the byte before."""
+def _repeats(out, pos, acc, nacc, a, b, prev, reps, len_code, len_bits):
+    """``reps`` more copies of the filtered pixel ``prev``: matches of distance 4, and their Adler-32 steps."""
+    p0, p1, p2, p3 = prev & 255, (prev >> 8) & 255, (prev >> 16) & 255, prev >> 24
+    for _ in range(reps):
+        b = (b + 4 * a + 4 * p0 + 3 * p1 + 2 * p2 + p3) % 65521     # four bytes' Adler-32 steps
+        a = (a + p0 + p1 + p2 + p3) % 65521
+    pos, acc, nacc = _copies(out, pos, acc, nacc, 4 * reps, _DIST4, len_code, len_bits)
+    return pos, acc, nacc, a, b
+
+
+def _zeros(out, pos, acc, nacc, a, b, n, lit_code, lit_bits, len_code, len_bits):
+    """``n`` zero bytes (whole pixels: 4 or more): a literal 0, then copies of the byte before."""
+    b = (b + n * a) % 65521                                         # zeros leave a as it is
     pos, acc, nacc = _put(out, pos, acc, nacc, lit_code[0], lit_bits[0])
-    return _copies(out, pos, acc, nacc, n - 1, _DIST1, len_code, len_bits)
+    pos, acc, nacc = _copies(out, pos, acc, nacc, n - 1, _DIST1, len_code, len_bits)
+    return pos, acc, nacc, a, b
 
 
 def _encode(pixels, lit_code, lit_bits, len_code, len_bits):
@@ -143,18 +155,12 @@ def _encode(pixels, lit_code, lit_bits, len_code, len_bits):
     prev = -1                          # the filtered pixel written last (-1: not just before)
     high, low = 0x80808080, 0x7F7F7F7F
     for y in range(h + 1):
-        if reps > 0 or zeros > 0:        # the row before ended in a run: write it
-            if reps > 0:
-                p0, p1, p2, p3 = prev & 255, (prev >> 8) & 255, (prev >> 16) & 255, prev >> 24
-                for _ in range(reps):
-                    b = (b + 4 * a + 4 * p0 + 3 * p1 + 2 * p2 + p3) % 65521
-                    a = (a + p0 + p1 + p2 + p3) % 65521
-                pos, acc, nacc = _copies(out, pos, acc, nacc, 4 * reps, _DIST4, len_code, len_bits)
-                reps = 0
-            if zeros > 0:
-                b = (b + zeros * a) % 65521
-                pos, acc, nacc = _zeros(out, pos, acc, nacc, zeros, lit_code, lit_bits, len_code, len_bits)
-                zeros = 0
+        if reps > 0:                   # the row before ended in a run: write it
+            pos, acc, nacc, a, b = _repeats(out, pos, acc, nacc, a, b, prev, reps, len_code, len_bits)
+            reps = 0
+        if zeros > 0:
+            pos, acc, nacc, a, b = _zeros(out, pos, acc, nacc, a, b, zeros, lit_code, lit_bits, len_code, len_bits)
+            zeros = 0
         if y == h:
             break
         pos, acc, nacc = _put(out, pos, acc, nacc, lit_code[_UP], lit_bits[_UP])   # the row's filter byte
@@ -167,11 +173,7 @@ def _encode(pixels, lit_code, lit_bits, len_code, len_bits):
             v = (((p | high) - (q & low)) ^ ((p ^ q ^ 0xFFFFFFFF) & high)) & 0xFFFFFFFF   # bytewise p - q
             if v == 0:
                 if reps > 0:
-                    p0, p1, p2, p3 = prev & 255, (prev >> 8) & 255, (prev >> 16) & 255, prev >> 24
-                    for _ in range(reps):
-                        b = (b + 4 * a + 4 * p0 + 3 * p1 + 2 * p2 + p3) % 65521
-                        a = (a + p0 + p1 + p2 + p3) % 65521
-                    pos, acc, nacc = _copies(out, pos, acc, nacc, 4 * reps, _DIST4, len_code, len_bits)
+                    pos, acc, nacc, a, b = _repeats(out, pos, acc, nacc, a, b, prev, reps, len_code, len_bits)
                     reps = 0
                 zeros += 4
                 prev = -1
@@ -180,15 +182,10 @@ def _encode(pixels, lit_code, lit_bits, len_code, len_bits):
                 reps += 1
                 continue
             if reps > 0:
-                p0, p1, p2, p3 = prev & 255, (prev >> 8) & 255, (prev >> 16) & 255, prev >> 24
-                for _ in range(reps):
-                    b = (b + 4 * a + 4 * p0 + 3 * p1 + 2 * p2 + p3) % 65521
-                    a = (a + p0 + p1 + p2 + p3) % 65521
-                pos, acc, nacc = _copies(out, pos, acc, nacc, 4 * reps, _DIST4, len_code, len_bits)
+                pos, acc, nacc, a, b = _repeats(out, pos, acc, nacc, a, b, prev, reps, len_code, len_bits)
                 reps = 0
             if zeros > 0:
-                b = (b + zeros * a) % 65521
-                pos, acc, nacc = _zeros(out, pos, acc, nacc, zeros, lit_code, lit_bits, len_code, len_bits)
+                pos, acc, nacc, a, b = _zeros(out, pos, acc, nacc, a, b, zeros, lit_code, lit_bits, len_code, len_bits)
                 zeros = 0
             b0, b1, b2, b3 = v & 255, (v >> 8) & 255, (v >> 16) & 255, v >> 24
             b = (b + 4 * a + 4 * b0 + 3 * b1 + 2 * b2 + b3) % 65521      # the four bytes' Adler-32 steps
@@ -216,7 +213,8 @@ def _compiled(func):
         return njit(func), False
 
 
-(_put, _CACHED), (_copies, _), (_zeros, _), (_encode, _) = map(_compiled, (_put, _copies, _zeros, _encode))
+(_put, _CACHED), (_copies, _), (_repeats, _), (_zeros, _), (_encode, _) = map(
+    _compiled, (_put, _copies, _repeats, _zeros, _encode))
 
 
 def frame_png(rgba):
@@ -241,7 +239,7 @@ _READY = False
 def _cache_files():
     """numba's cache files of this module's compiled functions (none known: an empty list)."""
     found = []
-    for func in (_put, _copies, _zeros, _encode):
+    for func in (_put, _copies, _repeats, _zeros, _encode):
         folder = getattr(getattr(func, "_cache", None), "_cache_path", None)
         if folder:
             found += Path(folder).glob(f"png.{func.__name__}-*.nb[ic]")
