@@ -7,7 +7,7 @@
   when they change, only the axes concerned are drawn again.
 * Texts and legends are drawn once and blended from kept sprites while they stay the same.
 * Every frame is the whole picture (a lost frame is then harmless), encoded by
-  :func:`ctlib.course.png.frame_png` in 1-3 ms.
+  :func:`ctlib.course.png.frame_png` in 1-2 ms.
 """
 from __future__ import annotations
 

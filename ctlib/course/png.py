@@ -43,10 +43,10 @@ def _png(width, height, zdata):
             + _chunk(b"IDAT", zdata) + _chunk(b"IEND", b""))
 
 
-def _rgba(rgba, name="rgba"):
+def _rgba(rgba):
     rgba = np.ascontiguousarray(rgba)
     if rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4 or 0 in rgba.shape:
-        raise ValueError(f"{name} must be a non-empty (height, width, 4) uint8 array, got "
+        raise ValueError(f"rgba must be a non-empty (height, width, 4) uint8 array, got "
                          f"{rgba.dtype} of shape {rgba.shape}")
     return rgba
 
@@ -54,8 +54,8 @@ def _rgba(rgba, name="rgba"):
 def png_bytes(rgba, level=1):
     """PNG bytes of an RGBA image (an ``(h, w, 4)`` uint8 array) by zlib, for a picture that is kept.
 
-    No row filter and run-length zlib at ``level``: about 5 ms for a 820 x 950 picture, where
-    PIL's adaptive filters at level 6 take about 40.
+    No row filter and run-length zlib at ``level``: 2.5-7 ms for a dashboard's figure (7 ms
+    for 800 x 630 pixels), where PIL's adaptive filters at level 6 take several times longer.
     """
     rgba = _rgba(rgba)
     h, w, _ = rgba.shape
@@ -215,6 +215,7 @@ def _compiled(func):
 
 (_put, _CACHED), (_copies, _), (_repeats, _), (_zeros, _), (_encode, _) = map(
     _compiled, (_put, _copies, _repeats, _zeros, _encode))
+_KERNELS = (_put, _copies, _repeats, _zeros, _encode)          # the compiled functions, for their cache
 
 
 def frame_png(rgba):
@@ -239,7 +240,7 @@ _READY = False
 def _cache_files():
     """numba's cache files of this module's compiled functions (none known: an empty list)."""
     found = []
-    for func in (_put, _copies, _repeats, _zeros, _encode):
+    for func in _KERNELS:
         folder = getattr(getattr(func, "_cache", None), "_cache_path", None)
         if folder:
             found += Path(folder).glob(f"png.{func.__name__}-*.nb[ic]")

@@ -66,7 +66,7 @@ def warm(verbose=True):
              t_final=0.02, dt=0.005)
     if verbose:
         print(f"ctlib warm: {puma.name}: loop ready ({time.perf_counter() - t0:.1f} s)", flush=True)
-    png.prepare(verbose=False)        # the live figures' frame encoder (about 2 s the first time)
+    png.prepare(verbose=False)        # the live figures' frame encoder (about 3 s the first time)
     return time.perf_counter() - start
 
 
