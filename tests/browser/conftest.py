@@ -75,6 +75,7 @@ class Server:
     """A Jupyter server process (JupyterLab or Voila) on loopback, stopped by its PID."""
 
     def __init__(self, name, argv, env, cwd, log_path, port, token, ready_path):
+        self.env = env
         self.name, self.port, self.token = name, port, token
         self.base_url = f"http://127.0.0.1:{port}"
         self.log_path = log_path
@@ -109,12 +110,12 @@ class Server:
             body = r.read()
         return json.loads(body) if body else None
 
-    def connection_file(self, path, base):
-        """The connection file of the kernel of the notebook ``path`` (under ``base``/runtime, see ``workspace``)."""
+    def connection_file(self, path):
+        """The connection file of the kernel of the notebook ``path`` (in the workspace's runtime folder)."""
         kernels = [s["kernel"]["id"] for s in self.api("GET", "/api/sessions") if s.get("path") == path]
         if not kernels:
             raise RuntimeError(f"no kernel runs {path}")
-        return Path(base) / "runtime" / f"kernel-{kernels[0]}.json"
+        return Path(self.env["JUPYTER_RUNTIME_DIR"]) / f"kernel-{kernels[0]}.json"
 
     def shutdown_kernels_of(self, path):
         """Delete the sessions (and so the kernels) opened on ``path`` (Lab keeps them otherwise)."""
@@ -198,7 +199,7 @@ def workspace(tmp_path_factory, browser_requirements):
         # the kernels' connection files, for a second client (nbdriver.stale_pixels)
         "JUPYTER_RUNTIME_DIR": str(base / "runtime"),
     })
-    return {"base": base, "serve": serve, "env": env}
+    return {"base": base, "serve": serve, "env": env, "runtime": base / "runtime"}
 
 
 @pytest.fixture(scope="session")
@@ -225,7 +226,7 @@ def voila(workspace, sigterm_as_interrupt):
     if importlib.util.find_spec("voila") is None:
         pytest.skip("Voila is not installed (it is in the test extra: pip install -e \".[test]\")")
     port, token = free_port(), secrets.token_hex(16)
-    runtime = workspace["base"] / "runtime"
+    runtime = workspace["runtime"]
     runtime.mkdir(exist_ok=True)
     argv = [sys.executable, "-m", "voila", "--no-browser", "--Voila.ip=127.0.0.1", f"--port={port}",
             "--Voila.port_retries=0", f"--token={token}", "--show_tracebacks=True",

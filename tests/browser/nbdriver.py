@@ -354,6 +354,7 @@ class NotebookResult:
     problems: list = field(default_factory=list)
     dashboards: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
+    pixels: dict = field(default_factory=dict)     # check_pixels: frames, dropped, canvases compared
 
     def all_problems(self):
         out = [f"{self.notebook} ({self.frontend}): {p}" for p in self.problems]
@@ -807,12 +808,8 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
     page, kernel, fps, play_fps = [], [], [], []
     cpu_medians = []                              # per dashboard: the kernel thread's CPU time
     wall_medians = []                             # per dashboard: the callback's wall time (the target's measure)
-    dropped = []                                  # per notebook: (frames the page dropped, frames)
+    checked = [nb.pixels for nb in results if nb.pixels]      # notebooks whose pixels were checked
     for nb in results:
-        if "frames dropped by the page" in nb.timings:
-            got = re.fullmatch(r"(\d+) of (\d+)", str(nb.timings["frames dropped by the page"]))
-            if got:
-                dropped.append((int(got[1]), int(got[2]), nb.timings.get("live canvases compared", 0)))
         if not nb.dashboards:
             lines.append(f"| {nb.notebook} | {nb.frontend} | (no dashboard) |" + " |" * 16)
         for d in nb.dashboards:
@@ -864,10 +861,11 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
             lines.append(f"Kernel callback per dashboard (wall time, the target's measure): "
                          f"{sum(m <= kernel_ms for m in wall_medians)} of {len(wall_medians)} dashboards at most "
                          f"{kernel_ms} ms (median of a dashboard's moves), worst {max(wall_medians):.0f} ms.")
-        if dropped:
+        if checked:
             lines.append(f"Frames the page dropped (a new one came while the one before loaded; harmless, as every "
-                         f"frame is whole): {sum(d for d, _, _ in dropped)} of {sum(n for _, n, _ in dropped)}; "
-                         f"live canvases equal to the kernel's picture after the moves: {sum(c for _, _, c in dropped)}.")
+                         f"frame is whole): {sum(c.get('dropped') or 0 for c in checked)} of "
+                         f"{sum(c.get('frames') or 0 for c in checked)}; live canvases equal to the kernel's picture "
+                         f"after the moves: {sum(c['canvases_compared'] for c in checked)}.")
         if cpu_medians:
             lines.append(f"Kernel CPU time per move (the kernel's thread; Chromium and JupyterLab share the "
                          f"cores and lengthen the wall time above): {sum(m <= kernel_ms for m in cpu_medians)} "
@@ -987,3 +985,11 @@ def stale_pixels(page, connection_file, folder, settle_s=1.0):
     if compared == 0 and kernel:
         problems.append(f"none of the page's {len(urls)} canvases matched the kernel's {len(kernel)} live figures")
     return problems, dict(counts or {}, canvases_compared=compared)
+
+
+def check_pixels(page, result, connection_file, folder):
+    """:func:`stale_pixels` for a notebook whose moves found no problem, into ``result``."""
+    if result.all_problems():
+        return
+    stale, result.pixels = stale_pixels(page, connection_file, folder)
+    result.problems += stale

@@ -48,11 +48,8 @@ def run_in_lab(page, lab, serve_dir, relpath, shot_dir, *, bound_s=BOUND_S, move
         result.dashboards = driven.dashboards
         result.timings.update(driven.timings)
         if not result.all_problems():        # the page ends on the kernel's pictures, pixel for pixel
-            stale, counts = nbdriver.stale_pixels(page, lab.connection_file(relpath, serve_dir.parent),
-                                                  Path(shot_dir) / "pixels" / Path(relpath).stem)
-            result.problems += stale
-            result.timings["frames dropped by the page"] = f"{counts.get('dropped')} of {counts.get('frames')}"
-            result.timings["live canvases compared"] = counts["canvases_compared"]
+            nbdriver.check_pixels(page, result, lab.connection_file(relpath),
+                                  Path(shot_dir) / "pixels" / Path(relpath).stem)
         return result
     finally:
         result.timings["total_s"] = time.perf_counter() - t0
@@ -64,6 +61,9 @@ def explain(result):
     t = result.timings
     lines.append("timings: " + ", ".join(f"{k} {v:.1f}" if isinstance(v, float) else f"{k} {v}"
                                          for k, v in t.items()))
+    if result.pixels:
+        lines.append(f"page frames: {result.pixels.get('dropped')} of {result.pixels.get('frames')} dropped; "
+                     f"{result.pixels['canvases_compared']} live canvases compared with the kernel's pictures")
     for d in result.dashboards:
         if d.play:
             fps = f"{d.play['fps']:.1f}" if d.play.get("fps") else "-"
@@ -102,11 +102,8 @@ def voila_once(page, voila, relpath, report_dir, runtime_dir=None):
         result.dashboards = driven.dashboards
         result.timings.update(driven.timings)
         kernels = sorted(Path(runtime_dir).glob("voila_*/kernel-*.json"), key=lambda f: f.stat().st_mtime) if runtime_dir else []
-        if kernels and not result.all_problems():     # the newest kernel is this page's (Voila runs one a page)
-            stale, counts = nbdriver.stale_pixels(page, kernels[-1], Path(report_dir) / "pixels" / "voila")
-            result.problems += stale
-            result.timings["frames dropped by the page"] = f"{counts.get('dropped')} of {counts.get('frames')}"
-            result.timings["live canvases compared"] = counts["canvases_compared"]
+        if kernels:                                   # the newest kernel is this page's (Voila runs one a page)
+            nbdriver.check_pixels(page, result, kernels[-1], Path(report_dir) / "pixels" / "voila")
     else:
         result.problems += nbdriver.error_outputs(page)
     return result
@@ -130,7 +127,7 @@ def test_a_notebook_as_a_voila_app(voila, page, workspace, report_dir):
     console = []
     page.on("console", lambda m: console.append(f"{m.type}: {m.text}"[:300])
             if m.type in ("error", "warning") else None)
-    runtime = workspace["base"] / "runtime"
+    runtime = workspace["runtime"]
     result = voila_once(page, voila, relpath, report_dir, runtime)
     if any(VOILA_RACE in p for p in result.all_problems()):
         first = result
