@@ -343,3 +343,75 @@ def test_a_students_law_is_loaded_from_disk_in_a_new_kernel(tmp_path):
     assert hits1 == 0 and hits2 >= 1 and q1 == q2
     assert hits3 == 0 and q3 != q1
     assert len(list((tmp_path / "cache").glob("userlaw_*.py"))) == 2
+
+
+# --- the law's text in the loop's form (ctlib.jit._in_loop_form) -----------------------
+LOOP_FORM_LAW = '''def law(t, q, qd, q_d, qd_d, qdd_d, p):
+    """ω_n: a docstring with non-ASCII text, τ."""
+    kp, kv = p[0], p[1]   # ω_n² and 2 ω_n (non-ASCII before a return on a later line)
+    def helper(x):
+        return x * 2
+    if kp > 1:  # τ
+        return (kv * (qd_d - qd)
+                + kp * (q_d - q))
+    y = lambda x: x
+    ωn = kp
+    return helper(y(q)) * ωn  # a non-ASCII name: AST columns count bytes
+'''
+
+
+def test_the_loop_form_changes_only_the_signature_and_the_returns():
+    import ast
+
+    from ctlib.jit import _in_loop_form
+
+    out = _in_loop_form(LOOP_FORM_LAW, 7)
+    fn = ast.parse(out).body[0]
+    assert [a.arg for a in fn.args.args][-2:] == ["_ctlib_z", "_ctlib_dz"]
+    wrapped = [r for r in ast.walk(fn) if isinstance(r, ast.Return)
+               and isinstance(r.value, ast.Call) and getattr(r.value.func, "id", "") == "_ctlib_as_torque"]
+    assert len(wrapped) == 2                          # the law's two returns, not the helper's
+    assert "    return _ctlib_as_torque(helper(y(q)) * ωn)  # a non-ASCII" in out
+    # the same program as the law with its returns wrapped ...
+    class Wrap(ast.NodeTransformer):
+        def visit_FunctionDef(self, node):
+            return node if node is not law_def else self.generic_visit(node)
+
+        def visit_Lambda(self, node):
+            return node
+
+        def visit_Return(self, node):
+            call = ast.Call(ast.Name("_ctlib_as_torque", ast.Load()), [node.value], [])
+            return ast.copy_location(ast.Return(call), node)
+
+    law_def = ast.parse(LOOP_FORM_LAW).body[0]
+    law_def.args.args += [ast.arg("_ctlib_z"), ast.arg("_ctlib_dz")]
+    assert ast.dump(Wrap().visit(law_def)) == ast.dump(fn)
+    # ... and the text as written: lines the same but for the inserted words and closing brackets
+    for mine, theirs in zip(out.splitlines(), LOOP_FORM_LAW.splitlines(), strict=True):
+        mine = mine.replace("_ctlib_as_torque(", "").replace(", _ctlib_z, _ctlib_dz", "")
+        assert mine.replace(")", "") == theirs.replace(")", "") and mine.count(")") - theirs.count(")") in (0, 1)
+    # a law with a state keeps its signature; what cannot be edited is left to the in-memory path
+    stateful = "def pid(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):\n    dz[:] = q_d - q\n    return z\n"
+    assert _in_loop_form(stateful, 9) == stateful.replace("return z", "return _ctlib_as_torque(z)")
+    assert _in_loop_form("def f(t, q, *rest):\n    return q\n", 7) is None
+    assert _in_loop_form("x = 1\n", 7) is None
+
+
+def test_a_law_in_the_loop_form_gives_what_it_gives_as_python(arm):
+    from ctlib.jit import _disk_source
+
+    ID = arm.jit.inverse_dynamics
+
+    def two_returns(t, q, qd, q_d, qd_d, qdd_d, p):
+        kp, kv = p[0], p[1]
+        if t < 0.5:                       # two returns, the second written over two lines
+            return ID(q, qd, qdd_d + kv * (qd_d - qd) + kp * (q_d - q))
+        return (kv * (qd_d - qd)
+                + kp * (q_d - q) + ID(q, 0.0 * qd, 0.0 * q))
+
+    assert "_ctlib_as_torque(" in _disk_source(two_returns, 7)
+    fast = ctlib.simulate(arm, two_returns, BOOK_REF, 1.0, params=[100.0, 20.0])
+    slow = ctlib.simulate(arm, two_returns, BOOK_REF, 1.0, params=[100.0, 20.0], jit=False)
+    assert fast.compiled and not slow.compiled
+    assert np.abs(fast.q - slow.q).max() < 1e-12 and np.abs(fast.tau - slow.tau).max() < 1e-9
