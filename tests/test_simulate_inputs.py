@@ -236,6 +236,24 @@ def test_simulate_many_names_the_failed_jobs_and_keeps_the_others(arm, ctl, work
     assert err.results[2].t[-1] == pytest.approx(0.2)
 
 
+def test_simulate_many_keeps_its_threads_and_works_in_the_caller_too(arm):
+    import threading
+
+    seen = set()
+
+    def law(t, q, qd, q_d, qd_d, qdd_d, p):          # plain Python (jit=False): it can record
+        seen.add(threading.get_ident())
+        return 0.0 * q
+
+    jobs = [dict(arm=arm, controller=law, reference=BOOK_REF, t_final=0.3, jit=False)] * 6
+    ctlib.simulate_many(jobs, workers=2)
+    before = threading.active_count()
+    for _ in range(3):
+        ctlib.simulate_many(jobs, workers=2)
+    assert threading.active_count() == before          # no new threads for later calls
+    assert threading.get_ident() in seen and len(seen) == 2
+
+
 def test_simulate_many_checks_workers(arm, ctl):
     with pytest.raises(ValueError, match="workers must be a positive whole number"):
         ctlib.simulate_many([], workers=-1)
