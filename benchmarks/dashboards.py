@@ -117,7 +117,7 @@ def main(argv=None):
         import types
 
         from ctlib.course import dashboards
-        dashboards.time = types.SimpleNamespace(perf_counter=time.process_time, thread_time=time.thread_time)
+        dashboards.time = types.SimpleNamespace(perf_counter=time.process_time, process_time=time.process_time)
     paths = sorted((ROOT / "notebooks").glob("4.*.ipynb"))
     if args.notebooks:
         paths = [p for p in paths if any(p.name.startswith(n) for n in args.notebooks)]

@@ -25,7 +25,7 @@ from .course.checks import Checklist, close, not_done, register
 from .course.dashboards import Dashboard
 from .course.motion import ArmView, Motion, TimeMarker, joint_points
 from .course.setups import example, planar_arm, sinusoid_441
-from .simulate import simulate
+from .simulate import simulate, simulate_many
 
 __all__ = ["polar_arm_model", "Motor", "simulate_motor_arm", "Shaft", "flexible_joint_poles", "simulate_flexible_arm",
            "figure_runs", "routh_dashboard", "head_to_head_dashboard", "puma_dashboard", "NO_LIMIT", "J_CLASSICAL", "E_FLOOR",
@@ -343,15 +343,21 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=2.5e-3, after=0.5):
     hand_d = [np.zeros((0, 2))]             # the desired hand positions: the same path in every run, so computed once
     step = max(1, round(_DRAW_DT / dt))         # the samples drawn: every step-th
 
-    def run(name, omega_n, ki, payload, friction, disturbance, torque_limit):
+    def job(name, omega_n, ki, payload, friction, disturbance, torque_limit):
+        """The simulate() arguments of law ``name``'s run."""
         law, n_state = laws[name]
         f = 0.1 if friction else 0.0
         plant = model.with_params(m2=1.0 + payload, fv1=f, fv2=f, fd1=f, fd2=f)
         kp, kv = controllers.critical_gains(omega_n)
         limited = torque_limit < NO_LIMIT
-        res = simulate(plant, Controller(law, [kp, kv, ki], state=n_state), sinusoid_441(), t_final,
-                       dt=dt, tau_d=[disturbance] * 2 if disturbance else None,
-                       tau_max=torque_limit if limited else None)
+        return dict(arm=plant, controller=Controller(law, [kp, kv, ki], state=n_state),
+                    reference=sinusoid_441(), t_final=t_final, dt=dt,
+                    tau_d=[disturbance] * 2 if disturbance else None,
+                    tau_max=torque_limit if limited else None)
+
+    def flags(name, res, omega_n, ki):
+        """What the text and the title say of law ``name``'s run ``res``."""
+        kp, kv = controllers.critical_gains(omega_n)
         notes = []
         if name == "PID CT" and ki >= kp * kv:
             notes.append(f"unstable: k_i = {ki:g} >= k_p k_v = {kp * kv:g} (Routh, 4.4.42)")
@@ -362,7 +368,7 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=2.5e-3, after=0.5):
         if not res.ok:
             notes.append(res.status)
             words.append("the run " + res.status.split(" at t")[0])     # "diverged" or "stopped"
-        return res, notes, words
+        return notes, words
 
     def draw(k, name, res):
         """Law ``k``'s (0: the first, 1: the compared one) lines and arm; ``res`` None: none."""
@@ -389,8 +395,11 @@ def head_to_head_dashboard(laws, t_final=10.0, dt=2.5e-3, after=0.5):
                disturbance=0.0, torque_limit=NO_LIMIT):
         plant = dict(omega_n=omega_n, ki=ki, payload=payload, friction=friction, disturbance=disturbance,
                      torque_limit=torque_limit)
-        res, notes, warn = run(controller, **plant)
-        other, other_notes, other_warn = run(compare_with, **plant) if compare_with != "none" else (None, [], [])
+        shown_names = [controller] + ([compare_with] if compare_with != "none" else [])
+        runs = simulate_many([job(name, **plant) for name in shown_names], workers=2)   # side by side:
+        res, other = (runs + [None])[:2]                       # compiled runs release the GIL
+        notes, warn = flags(controller, res, omega_n, ki)
+        other_notes, other_warn = flags(compare_with, other, omega_n, ki) if other is not None else ([], [])
         draw(0, controller, res)
         draw(1, compare_with, other)
         _legend(ax_e, loc="upper left", bbox_to_anchor=(1.01, 1.0))

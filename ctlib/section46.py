@@ -21,7 +21,7 @@ from .course.checks import Checklist, close, not_done, register
 from .course.figures import fit_limits, round_up, style
 from .course.motion import ArmView, Motion, TimeMarker
 from .course.setups import example, mismatched_arm, planar_arm, sinusoid_441
-from .simulate import simulate
+from .simulate import simulate, simulate_many
 
 __all__ = ["double_integrator", "phase_margin_formula", "gain_vector", "TRADEOFF_T", "PLOT_POINTS",
            "ROBUST_T", "ROBUST_DT", "tradeoff_dashboard", "robustness_dashboard", "check_4_6_1", "check_4_6_2a",
@@ -172,9 +172,11 @@ def robustness_dashboard(laws):
                Qp=1e4, Qv=0.0):
         plant = mismatched_arm(payload, friction)
         lines = []
-        for j, (key, (kp, kv)) in enumerate((("hand", (kp_hand, kv_hand)),
-                                             ("LQ", controllers.lq_gains(Qp, Qv, 1.0)))):
-            res = simulate(plant, laws[law], setup.reference, ROBUST_T, dt=ROBUST_DT, params=gain_vector(kp, kv))
+        gains = (("hand", (kp_hand, kv_hand)), ("LQ", controllers.lq_gains(Qp, Qv, 1.0)))
+        runs = simulate_many([dict(arm=plant, controller=laws[law], reference=setup.reference, t_final=ROBUST_T,
+                                   dt=ROBUST_DT, params=gain_vector(kp, kv)) for _, (kp, kv) in gains],
+                             workers=2)                  # side by side: compiled runs release the GIL
+        for j, ((key, (kp, kv)), res) in enumerate(zip(gains, runs)):
             for ax, data in ((ax_e, res.e), (ax_t, res.tau)):
                 ax.get_lines()[j].set_data(res.t, np.linalg.norm(data, axis=1))
             views[j].follow(res.t, res.q, desired=setup.arm.fk(res.q_desired) if j == 0 else None)

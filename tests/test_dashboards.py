@@ -66,6 +66,24 @@ def test_checklist(capsys):
         ctlib.exercises.check_9_9_9
 
 
+def test_a_dashboard_running_two_simulations_says_what_failed_as_one_run_would():
+    arm = ctlib.arms.two_link_planar()
+    ref = ctlib.paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])
+    fig, axes = figures.new_figure(1, 1)
+
+    def update(dt=1e-3):
+        jobs = [dict(arm=arm, controller=ctlib.controllers.computed_torque(arm, 100.0, 20.0),
+                     reference=ref, t_final=0.2, dt=step) for step in (1e-3, dt)]
+        runs = ctlib.simulate_many(jobs, workers=2)
+        return f"{len(runs)} runs"
+
+    dash = dashboards.Dashboard(update, fig, dt=(1e-3, -1e-3, 1e-2, 1e-3))
+    assert dash.text == "2 runs"
+    text = dash.refresh(dt=-1e-3)
+    assert isinstance(dash.error, ValueError) and text == f"⚠ {dash.error}"
+    assert "the step dt must be a positive" in text and "simulations failed" not in text
+
+
 def test_simulate_many_equals_one_by_one():
     arm = ctlib.arms.two_link_planar()
     ref = ctlib.paths.sinusoid([0.1, 0.1], 2.0, [0.0, math.pi / 2])

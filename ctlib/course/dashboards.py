@@ -37,8 +37,9 @@ The contract:
   re-simulates and carries on from the same time.
 * ``dash.times`` holds the duration of every ``update`` call and
   ``dash.draw_times`` of every redraw, in seconds (``cpu_times`` and
-  ``draw_cpu_times``: the kernel thread's CPU time for them, which other
-  programs sharing the cores do not lengthen); ``dash.full_draws``,
+  ``draw_cpu_times``: the kernel process's CPU time for them, all its threads
+  (simulations run side by side count twice), which other programs sharing the
+  cores do not lengthen); ``dash.full_draws``,
   ``dash.axes_draws`` (only the axes whose limits changed) and ``dash.blits`` count
   the three kinds of redraw.
 
@@ -57,6 +58,7 @@ import time
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+from ..simulate import SimulationBatchError
 from .canvas import LiveFigure
 from .png import png_bytes
 
@@ -132,7 +134,7 @@ class Dashboard:
         self.motion = motion
         self.controls = {name: control(spec, name) for name, spec in controls.items()}
         self.times, self.draw_times, self.render_times, self.frame_times = [], [], [], []
-        self.cpu_times, self.draw_cpu_times = [], []    # the same as CPU time of the kernel's thread
+        self.cpu_times, self.draw_cpu_times = [], []    # the same as CPU time of the kernel process
         self.frames = 0
         self.clock = self.play = self.speed = None
         self.history = []
@@ -182,19 +184,21 @@ class Dashboard:
 
     # ------------------------------------------------------------ update
     def _call(self, **params):
-        start, cpu = time.perf_counter(), time.thread_time()
+        start, cpu = time.perf_counter(), time.process_time()
         self.error = None
         try:
             self.text = self.update(**params) or ""
             if self.motion is not None:
                 self.motion.show(self.motion.time)   # the same instant of the new run
         except Exception as exc:        # a widget never shows a traceback
+            if isinstance(exc, SimulationBatchError):        # runs side by side: the first failure,
+                exc = exc.errors[min(exc.errors)]           # as one run would have said it
             self.error = exc
             self.text = f"⚠ {exc}"
             if self.fig.axes:
                 self.fig.axes[0].set_title(f"⚠ {exc}"[:90], color="tab:red", fontsize=9)
         self.times.append(time.perf_counter() - start)
-        self.cpu_times.append(time.thread_time() - cpu)
+        self.cpu_times.append(time.process_time() - cpu)
         self.history.append(dict(params))
         return self.text
 
@@ -292,10 +296,10 @@ class Dashboard:
         return buf.getvalue()
 
     def _redraw(self):
-        start, cpu = time.perf_counter(), time.thread_time()
+        start, cpu = time.perf_counter(), time.process_time()
         self._draw()
         self.draw_times.append(time.perf_counter() - start)
-        self.draw_cpu_times.append(time.thread_time() - cpu)
+        self.draw_cpu_times.append(time.process_time() - cpu)
 
     def _draw(self, frame=False):
         """Show the figure as it is now: after an update, or (``frame``) only the moving arm."""

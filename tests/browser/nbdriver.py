@@ -322,7 +322,7 @@ class DashboardResult:
     screenshot: Path | None = None
     live: bool = False                            # the figure is an ipympl canvas
     kernel_ms: list = field(default_factory=list)  # update + redraw in the kernel, per move
-    kernel_cpu_ms: list = field(default_factory=list)  # the same, the kernel thread's CPU time
+    kernel_cpu_ms: list = field(default_factory=list)  # the same, the kernel process's CPU time
     update_ms: list = field(default_factory=list)  # of which update() (the simulation)
     redraws: str = ""                              # full drawings / axes-only drawings / blits so far
     full_reason: str = ""                          # why the last full drawing was needed
@@ -806,7 +806,7 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     page, kernel, fps, play_fps = [], [], [], []
-    cpu_medians = []                              # per dashboard: the kernel thread's CPU time
+    cpu_medians = []                              # per dashboard: the kernel process's CPU time
     wall_medians = []                             # per dashboard: the callback's wall time (the target's measure)
     checked = [nb.pixels for nb in results if nb.pixels]      # notebooks whose pixels were checked
     for nb in results:
@@ -867,8 +867,8 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                          f"{sum(c.get('frames') or 0 for c in checked)}; live canvases equal to the kernel's picture "
                          f"after the moves: {sum(c['canvases_compared'] for c in checked)}.")
         if cpu_medians:
-            lines.append(f"Kernel CPU time per move (the kernel's thread; Chromium and JupyterLab share the "
-                         f"cores and lengthen the wall time above): {sum(m <= kernel_ms for m in cpu_medians)} "
+            lines.append(f"Kernel CPU time per move (the kernel process, all its threads; Chromium and JupyterLab share "
+                         f"the cores and lengthen the wall time above): {sum(m <= kernel_ms for m in cpu_medians)} "
                          f"of {len(cpu_medians)} dashboards at most {kernel_ms} ms (median of a dashboard's moves), "
                          f"worst {max(cpu_medians):.0f} ms.")
         if fps:
@@ -879,7 +879,7 @@ def latency_table(results, target_ms=120, p95_ms=200, kernel_ms=30):
                          f"per second over {len(play_fps)} dashboards (slowest {min(play_fps):.1f}).")
         lines.append("")
     lines.append("median/p95/max: in the page, key press → the figure shows new pixels (an image's bytes "
-                 "or a live canvas's pixels); kernel: the Dashboard's own timing of update + redraw (wall, and the kernel thread's CPU time); "
+                 "or a live canvas's pixels); kernel: the Dashboard's own timing of update + redraw (wall, and the kernel process's CPU time); "
                  "wall: Python, key press → wait_for_function returned.")
     return "\n".join(lines) + "\n"
 
