@@ -366,6 +366,45 @@ def test_a_changed_text_is_drawn_again_not_taken_from_its_sprite():
 
 
 @pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
+def test_a_legend_is_laid_out_again_only_when_its_place_or_look_changed(monkeypatch):
+    from matplotlib.legend import Legend
+    fig, (ax,) = figures.new_figure(1, 1)
+    t = np.linspace(0.0, 1.0, 50)
+    line, = ax.plot(t, t, label="ramp")
+    ax.plot(t, 0.5 * t, label="half")
+    figures.style(ax, "t (s)", "y (m)", legend="upper left")
+    legend = ax.get_legend()
+
+    def update(k=1.0):
+        line.set_ydata(k * t)
+    dash = dashboards.Dashboard(update, fig, k=(1.0, 0.1, 2.0, 0.1))
+    dash.widget()
+    laid = []
+    extent = Legend.get_window_extent
+    monkeypatch.setattr(Legend, "get_window_extent", lambda self, *a, **k: (laid.append(self), extent(self, *a, **k))[1])
+    dash.controls["k"].value = 0.9
+    dash.controls["k"].value = 0.8
+    assert dash.blits == 2 and legend not in laid            # a fixed place: its box is known
+    changes = [lambda: legend.set_loc("lower right"),        # moved
+               lambda: legend.set_bbox_to_anchor((0.1, 0.1, 0.5, 0.5), transform=ax.transAxes),
+               lambda: legend.legend_handles[0].set_color("tab:red"),   # restyled handle
+               lambda: legend.legend_handles[1].set_linestyle("--"),
+               lambda: legend.get_title().set_text("lines")]
+    for k, change in zip((0.7, 0.6, 0.5, 0.4, 0.3), changes):
+        laid.clear()
+        change()                                             # a change update() did not make
+        dash.controls["k"].value = k
+        assert legend in laid
+        assert_same_picture(np.asarray(dash.fig.canvas.buffer_rgba()).copy(), agg_picture(dash))
+    legend.set_loc("best")                                   # follows the data: asked every time
+    dash.controls["k"].value = 0.2
+    laid.clear()
+    dash.controls["k"].value = 0.1
+    assert legend in laid
+    assert_same_picture(np.asarray(dash.fig.canvas.buffer_rgba()).copy(), agg_picture(dash))
+
+
+@pytest.mark.skipif(not dashboards.LIVE, reason="ipympl is not installed")
 def test_a_text_moved_or_restyled_is_drawn_where_and_as_it_is_now(monkeypatch):
     from matplotlib.text import Text
     fig, (ax,) = figures.new_figure(1, 1)

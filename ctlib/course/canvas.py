@@ -78,23 +78,35 @@ class _Sprites:
 
     @staticmethod
     def _what(artist):
-        """What a sprite shows: the text, colour and font (a legend: those of its entries)."""
+        """What a sprite shows: the text, colour and font (a legend: those of its entries and
+        title, and the look of its handles)."""
         if isinstance(artist, Legend):
-            return tuple((t.get_text(), str(t.get_color()), hash(t.get_fontproperties()))
-                         for t in artist.get_texts())
+            texts = [*artist.get_texts(), artist.get_title()]
+            return (tuple((t.get_text(), str(t.get_color()), hash(t.get_fontproperties())) for t in texts),
+                    tuple(_look(h) for h in artist.legend_handles), artist.get_frame_on())
         return (artist.get_text(), str(artist.get_color()), hash(artist.get_fontproperties()),
                 artist.get_rotation(), artist.get_alpha(), artist.get_ha(), artist.get_va(),
                 artist.get_bbox_patch() is not None, artist.get_zorder())
 
     @staticmethod
     def _place(artist, renderer):
-        """Where a text lies, read without laying it out (None: a legend, or a text whose
-        transform is not affine; their box is asked for each time).
+        """Where a text or legend lies, read without laying it out (None: a legend placed
+        "best", or a text whose transform is not affine; their box is asked for each time).
 
-        Its position and transform, with :meth:`_what`'s text, font, size, rotation and
-        alignment, fix its box; asking matplotlib for the box (the layout) costs 0.3 ms.
+        A text's position and transform, with :meth:`_what`'s text, font, size, rotation
+        and alignment, fix its box; asking matplotlib for the box (the layout) costs 0.3 ms.
+        A legend at a fixed place: its location code, the box it is anchored to and what
+        :meth:`_what` reads fix its box (asking costs 0.8-1.2 ms a legend).  matplotlib
+        (3.11) keeps the location in ``Legend._loc`` and has no public getter for it; a
+        legend without it is asked each time.
         """
-        if isinstance(artist, Legend) or not artist.get_transform().is_affine:
+        if isinstance(artist, Legend):
+            loc = getattr(artist, "_loc", 0)
+            if isinstance(loc, (int, np.integer)) and loc == 0:        # "best": it follows the data
+                return None
+            return (str(loc), tuple(artist.get_bbox_to_anchor().bounds), renderer.width, renderer.height,
+                    renderer.dpi)
+        if not artist.get_transform().is_affine:
             return None
         return (tuple(artist.get_unitless_position()), artist.get_transform().get_matrix().tobytes(),
                 artist.get_rotation_mode(), artist.get_linespacing(), artist.get_wrap(),
@@ -129,6 +141,18 @@ class _Sprites:
         sprite = np.asarray(self._renderer.buffer_rgba())[r0:r1, c0:c1].astype(np.float32)
         alpha = sprite[..., 3:4] / 255.0
         return slice(r0, r1), slice(c0, c1), sprite[..., :3] * alpha, 1.0 - alpha
+
+
+def _look(artist):
+    """How a legend's handle is drawn: its colours, line, marker, alpha and visibility."""
+    out = []
+    for name in ("get_color", "get_linestyle", "get_linewidth", "get_marker", "get_markersize",
+                 "get_markerfacecolor", "get_markeredgecolor", "get_facecolor", "get_edgecolor",
+                 "get_hatch", "get_alpha", "get_visible"):
+        get = getattr(artist, name, None)
+        if get is not None:
+            out.append(str(get()))
+    return type(artist).__name__, tuple(out)
 
 
 def _pixels(boxes, renderer, pad=1):
