@@ -392,7 +392,8 @@ def _in_loop_form(source, k):
     Two mechanical edits, made in place so the rest of the text stays as written:
     a law without a state gets the loop's last two arguments (``_ctlib_z, _ctlib_dz``,
     unused), and the value of each of its ``return`` statements is passed through
-    ``_ctlib_as_torque`` (the torque as a float64 vector).  numba then compiles the
+    ``_ctlib_as_torque((...))`` (the torque as a float64 vector; the inner brackets keep
+    ``return tau1, tau2`` one tuple).  numba then compiles the
     law itself with the loop's signature: one function, in which array expressions
     such as ``kv * (qd_d - qd) + kp * (q_d - q)`` are fused into one loop.  (A law
     called from an adapter and inlined into it at numba's IR level lost that fusion --
@@ -419,7 +420,8 @@ def _in_loop_form(source, k):
 
     for ret in returns(fn):
         v = ret.value
-        edits += [(v.lineno, v.col_offset, "_ctlib_as_torque("), (v.end_lineno, v.end_col_offset, ")")]
+        edits += [(v.lineno, v.col_offset, "_ctlib_as_torque(("),          # (( )): `return a, b` too
+                  (v.end_lineno, v.end_col_offset, "))")]
     if k == 7:
         last = (fn.args.posonlyargs + fn.args.args)[-1]
         edits.append((last.end_lineno, last.end_col_offset, ", _ctlib_z, _ctlib_dz"))

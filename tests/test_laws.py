@@ -371,7 +371,7 @@ def test_the_loop_form_changes_only_the_signature_and_the_returns():
     wrapped = [r for r in ast.walk(fn) if isinstance(r, ast.Return)
                and isinstance(r.value, ast.Call) and getattr(r.value.func, "id", "") == "_ctlib_as_torque"]
     assert len(wrapped) == 2                          # the law's two returns, not the helper's
-    assert "    return _ctlib_as_torque(helper(y(q)) * ωn)  # a non-ASCII" in out
+    assert "    return _ctlib_as_torque((helper(y(q)) * ωn))  # a non-ASCII" in out
     # the same program as the law with its returns wrapped ...
     class Wrap(ast.NodeTransformer):
         def visit_FunctionDef(self, node):
@@ -389,11 +389,11 @@ def test_the_loop_form_changes_only_the_signature_and_the_returns():
     assert ast.dump(Wrap().visit(law_def)) == ast.dump(fn)
     # ... and the text as written: lines the same but for the inserted words and closing brackets
     for mine, theirs in zip(out.splitlines(), LOOP_FORM_LAW.splitlines(), strict=True):
-        mine = mine.replace("_ctlib_as_torque(", "").replace(", _ctlib_z, _ctlib_dz", "")
-        assert mine.replace(")", "") == theirs.replace(")", "") and mine.count(")") - theirs.count(")") in (0, 1)
+        mine = mine.replace("_ctlib_as_torque((", "").replace(", _ctlib_z, _ctlib_dz", "")
+        assert mine.replace(")", "") == theirs.replace(")", "") and mine.count(")") - theirs.count(")") in (0, 2)
     # a law with a state keeps its signature; what cannot be edited is left to the in-memory path
     stateful = "def pid(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):\n    dz[:] = q_d - q\n    return z\n"
-    assert _in_loop_form(stateful, 9) == stateful.replace("return z", "return _ctlib_as_torque(z)")
+    assert _in_loop_form(stateful, 9) == stateful.replace("return z", "return _ctlib_as_torque((z))")
     assert _in_loop_form("def f(t, q, *rest):\n    return q\n", 7) is None
     assert _in_loop_form("x = 1\n", 7) is None
 
@@ -410,8 +410,26 @@ def test_a_law_in_the_loop_form_gives_what_it_gives_as_python(arm):
         return (kv * (qd_d - qd)
                 + kp * (q_d - q) + ID(q, 0.0 * qd, 0.0 * q))
 
-    assert "_ctlib_as_torque(" in _disk_source(two_returns, 7)
+    assert "_ctlib_as_torque((" in _disk_source(two_returns, 7)
     fast = ctlib.simulate(arm, two_returns, BOOK_REF, 1.0, params=[100.0, 20.0])
     slow = ctlib.simulate(arm, two_returns, BOOK_REF, 1.0, params=[100.0, 20.0], jit=False)
     assert fast.compiled and not slow.compiled
     assert np.abs(fast.q - slow.q).max() < 1e-12 and np.abs(fast.tau - slow.tau).max() < 1e-9
+
+
+def test_a_law_returning_a_tuple_is_compiled_from_its_text(arm, tmp_path, monkeypatch):
+    from ctlib import codegen
+    from ctlib.jit import _disk_source
+
+    monkeypatch.setenv("CTLIB_CACHE_DIR", str(tmp_path))
+
+    def two_numbers(t, q, qd, q_d, qd_d, qdd_d, p):
+        e1, e2 = q_d[0] - q[0], q_d[1] - q[1]
+        return p[0] * e1 + p[1] * (qd_d[0] - qd[0]), p[0] * e2 + p[1] * (qd_d[1] - qd[1])
+
+    source = _disk_source(two_numbers, 7)
+    assert "_ctlib_as_torque((p[0] * e1" in source
+    fast = ctlib.simulate(arm, two_numbers, BOOK_REF, 1.0, params=[100.0, 20.0])
+    assert fast.compiled and codegen.generated_path("userlaw", source).exists()   # the text compiled
+    slow = ctlib.simulate(arm, two_numbers, BOOK_REF, 1.0, params=[100.0, 20.0], jit=False)
+    assert np.abs(fast.q - slow.q).max() < 1e-12
