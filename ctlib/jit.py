@@ -408,7 +408,9 @@ def _in_loop_form(source, k):
         return None
     if not isinstance(fn, ast.FunctionDef) or fn.args.vararg or fn.args.kwonlyargs or fn.args.kwarg:
         return None
-    lines = source.splitlines(keepends=True)
+    if "\r" in source.replace("\r\n", ""):
+        return None                             # lines as Python counts them: "\n", "\r\n" (or a lone "\r")
+    lines = source.split("\n")                 # not splitlines(), which also breaks at "\x0c", "\u2028", ...
     edits = []                                  # (line, byte column, text): AST columns count UTF-8 bytes
 
     def returns(node):
@@ -428,7 +430,7 @@ def _in_loop_form(source, k):
     for row, col, text in sorted(edits, reverse=True):
         raw = lines[row - 1].encode()
         lines[row - 1] = (raw[:col] + text.encode() + raw[col:]).decode()
-    return "".join(lines)
+    return "\n".join(lines)
 
 
 def _disk_source(func, k):

@@ -395,6 +395,9 @@ def test_the_loop_form_changes_only_the_signature_and_the_returns():
     stateful = "def pid(t, q, qd, q_d, qd_d, qdd_d, p, z, dz):\n    dz[:] = q_d - q\n    return z\n"
     assert _in_loop_form(stateful, 9) == stateful.replace("return z", "return _ctlib_as_torque((z))")
     assert _in_loop_form("def f(t, q, *rest):\n    return q\n", 7) is None
+    # a character str.splitlines() breaks at but Python does not, before a return
+    odd = "def f(t, q, qd, q_d, qd_d, qdd_d, p):\n    s = 'a\u2028b'; return q\n"
+    assert _in_loop_form(odd, 7).endswith("s = 'a\u2028b'; return _ctlib_as_torque((q))\n")
     assert _in_loop_form("x = 1\n", 7) is None
 
 
