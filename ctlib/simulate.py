@@ -839,11 +839,12 @@ def simulate_many(jobs, workers=None):
     outcomes = [None] * len(jobs)
     todo = iter(range(len(jobs)))
     lock = threading.Lock()
+    stopped = []                          # set when the caller is interrupted: no new jobs
 
     def work():                           # take the next job until none is left
         while True:
             with lock:
-                i = next(todo, None)
+                i = None if stopped else next(todo, None)
             if i is None:
                 return
             try:
@@ -852,9 +853,13 @@ def simulate_many(jobs, workers=None):
                 outcomes[i] = None, err
 
     helpers = [_helper_threads(workers - 1).submit(work) for _ in range(workers - 1)]
-    work()
-    for h in helpers:
-        h.result()
+    try:
+        work()
+        for h in helpers:
+            h.result()
+    except BaseException:                 # e.g. KeyboardInterrupt: the other threads stop after their job
+        stopped.append(True)
+        raise
     results = [result for result, _ in outcomes]
     errors = {i: err for i, (_, err) in enumerate(outcomes) if err is not None}
     if errors:

@@ -254,6 +254,36 @@ def test_simulate_many_keeps_its_threads_and_works_in_the_caller_too(arm):
     assert threading.get_ident() in seen and len(seen) == 2
 
 
+def test_an_interrupted_simulate_many_starts_no_more_runs(arm):
+    import threading
+    import time
+
+    started = []
+
+    def slow(t, q, qd, q_d, qd_d, qdd_d, p):           # plain Python: about 30 ms a run
+        return 0.0 * q
+
+    jobs = [dict(arm=arm, controller=slow, reference=BOOK_REF, t_final=0.3, jit=False)] * 30
+    original = sim.simulate
+
+    def counted(**kwargs):                               # Ctrl-C reaches the calling thread
+        started.append(threading.current_thread())
+        if threading.current_thread() is threading.main_thread():
+            raise KeyboardInterrupt
+        return original(**kwargs)
+
+    sim.simulate = counted
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            ctlib.simulate_many(jobs, workers=2)
+        time.sleep(0.3)                                  # the helper finishes the run it had
+        n = len(started)
+        time.sleep(0.3)
+    finally:
+        sim.simulate = original
+    assert n == len(started) and n <= 4                  # no new runs, not the other 28
+
+
 def test_simulate_many_checks_workers(arm, ctl):
     with pytest.raises(ValueError, match="workers must be a positive whole number"):
         ctlib.simulate_many([], workers=-1)
