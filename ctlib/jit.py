@@ -24,6 +24,7 @@ simulation loop, interpreted; about a hundred times slower), after one
 """
 from __future__ import annotations
 
+import ast
 import functools
 import inspect
 import re
@@ -387,7 +388,7 @@ def _binding(name, value):
 
 def _in_loop_form(source, k):
     """The text of a law, changed only as the loop needs: ``source`` with the loop's
-    signature, or None when it cannot be parsed.
+    signature, or None when it is not a plain ``def`` these edits can be made in.
 
     Two mechanical edits, made in place so the rest of the text stays as written:
     a law without a state gets the loop's last two arguments (``_ctlib_z, _ctlib_dz``,
@@ -398,10 +399,8 @@ def _in_loop_form(source, k):
     such as ``kv * (qd_d - qd) + kp * (q_d - q)`` are fused into one loop.  (A law
     called from an adapter and inlined into it at numba's IR level lost that fusion --
     each operation allocated an array, 3.3 of the 6.6 ms of a 10 s run of a PD law
-    written with arrays; called without inlining it compiled 0.2 s slower.)
+    written with arrays; called without inlining it compiled 0.2-0.3 s slower.)
     """
-    import ast
-
     try:
         fn = ast.parse(source).body[0]
     except SyntaxError:

@@ -852,7 +852,8 @@ def simulate_many(jobs, workers=None):
             except Exception as err:      # reported, with its job index, once all have run
                 outcomes[i] = None, err
 
-    helpers = [_helper_threads(workers - 1).submit(work) for _ in range(workers - 1)]
+    pool = _helper_threads(workers - 1) if workers > 1 else None
+    helpers = [pool.submit(work) for _ in range(workers - 1)]
     try:
         work()
         for h in helpers:

@@ -254,7 +254,7 @@ def test_simulate_many_keeps_its_threads_and_works_in_the_caller_too(arm):
     assert threading.get_ident() in seen and len(seen) == 2
 
 
-def test_an_interrupted_simulate_many_starts_no_more_runs(arm):
+def test_an_interrupted_simulate_many_starts_no_more_runs(arm, monkeypatch):
     import threading
     import time
 
@@ -272,15 +272,12 @@ def test_an_interrupted_simulate_many_starts_no_more_runs(arm):
             raise KeyboardInterrupt
         return original(**kwargs)
 
-    sim.simulate = counted
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            ctlib.simulate_many(jobs, workers=2)
-        time.sleep(0.3)                                  # the helper finishes the run it had
-        n = len(started)
-        time.sleep(0.3)
-    finally:
-        sim.simulate = original
+    monkeypatch.setattr(sim, "simulate", counted)
+    with pytest.raises(KeyboardInterrupt):
+        ctlib.simulate_many(jobs, workers=2)
+    time.sleep(0.3)                                      # the helper finishes the run it had
+    n = len(started)
+    time.sleep(0.3)
     assert n == len(started) and n <= 4                  # no new runs, not the other 28
 
 
