@@ -247,6 +247,8 @@ def test_puma560_inverse_dynamics_and_properties():
     h = 1e-6
     S = (arm.M(q + h * qd) - arm.M(q - h * qd)) / (2 * h) - 2 * arm.C(q, qd)
     assert np.abs(S + np.swapaxes(S, -1, -2)).max() < 1e-6
+    # N is its own straight-line function (codegen): the same as C qd + G (no friction here)
+    assert np.allclose(arm.N(q, qd), np.einsum("kij,kj->ki", arm.C(q, qd), qd) + arm.G(q), rtol=1e-9, atol=1e-9)
     T = arm.fk(np.zeros(6))
     assert T.shape == (4, 4) and np.allclose(T[3], [0, 0, 0, 1])
     assert arm.jacobian(q[0]).shape == (6, 6)
