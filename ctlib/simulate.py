@@ -106,9 +106,17 @@ class SimulationResult:
     @property
     def e(self):
         """Tracking error: q_d - q, or y_d - y for a Cartesian controller (4.7.2)."""
+        return self._error_from(0)
+
+    def _error_from(self, k):
+        """The tracking error from sample ``k`` on (only those rows are computed)."""
         if self.task_error is not None:
-            return self.task_error
-        return self.q_desired - (self.q if self.y is None else self.y)
+            return self.task_error[k:]
+        return self.q_desired[k:] - (self.q if self.y is None else self.y)[k:]
+
+    def _first_at(self, after):
+        """Index of the first sample at t >= after (t increases; len(t) if none)."""
+        return int(np.searchsorted(self.t, after, side="left"))
 
     @property
     def label(self):
@@ -150,13 +158,13 @@ class SimulationResult:
 
     def max_error(self, after=0.0):
         """Largest |e| over all joints for t >= after (rad)."""
-        sel = self.t >= after
-        return float(np.abs(self.e[sel]).max()) if sel.any() else math.nan
+        e = self._error_from(self._first_at(after))
+        return float(np.abs(e).max()) if len(e) else math.nan
 
     def rms_error(self, after=0.0):
         """RMS of e over time and joints for t >= after (rad)."""
-        sel = self.t >= after
-        return float(np.sqrt(np.mean(self.e[sel] ** 2))) if sel.any() else math.nan
+        e = self._error_from(self._first_at(after))
+        return float(np.sqrt(np.mean(e ** 2))) if len(e) else math.nan
 
     def peak_torque(self):
         """Largest |tau| over joints and time (N m)."""

@@ -282,6 +282,28 @@ def test_a_live_figure_keeps_limits_while_the_fitted_data_fit_them():
     assert ax.get_ylim() != shown
 
 
+def test_fit_limits_sets_an_axis_only_when_its_limits_change():
+    fig, (ax,) = figures.new_figure(1, 1)
+    t = np.linspace(0.0, 2.0, 50)
+    ax.plot(t, t)
+    ax.get_xlim(), ax.get_ylim()                # the plot's pending autoscaling done
+    changed = []
+    ax.callbacks.connect("xlim_changed", lambda a: changed.append("x"))
+    ax.callbacks.connect("ylim_changed", lambda a: changed.append("y"))
+    figures.fit_limits(ax, t, [t])
+    assert changed == ["x", "y"] and ax.get_xlim() == (0.0, 2.0)
+    figures.fit_limits(ax, t, [t])              # the same limits: nothing is set again
+    assert changed == ["x", "y"]
+    figures.fit_limits(ax, t, [3 * t])          # new data: only y changes
+    assert changed == ["x", "y", "y"] and ax.get_ylim()[1] > 6.0
+    ax.set_xlim(0.5, 1.0)                       # moved by hand: set back
+    figures.fit_limits(ax, t, [3 * t])
+    assert ax.get_xlim() == (0.0, 2.0)
+    ax.set_autoscalex_on(True)                  # the limits shown but autoscaling on: set (turns it off)
+    figures.fit_limits(ax, t, [3 * t])
+    assert not ax.get_autoscalex_on()
+
+
 def test_sticky_limits_on_a_log_axis():
     assert np.allclose(canvas.sticky((1e-3, 1.0), (1e-4, 10.0), log=True), (1e-4, 10.0))
     assert np.allclose(canvas.sticky((1e-3, 100.0), (1e-4, 10.0), log=True), (1e-4, 10 ** 3))

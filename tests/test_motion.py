@@ -47,6 +47,30 @@ def test_joint_points_of_the_puma_end_at_its_fk():
         motion.joint_points(arm, [0.0, 0.0])
 
 
+def _dh_points(rows, q):
+    """The joint origins by products of 4 x 4 DH matrices, one sample at a time (the definition)."""
+    T, out = np.eye(4), [np.zeros(3)]
+    for (joint, a, alpha, d, theta), qi in zip(rows, q):
+        th, dd = theta + (qi if joint == "revolute" else 0.0), d + (qi if joint == "prismatic" else 0.0)
+        ct, st, ca, sa = math.cos(th), math.sin(th), math.cos(alpha), math.sin(alpha)
+        T = T @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
+                          [0.0, sa, ca, dd], [0.0, 0.0, 0.0, 1.0]])
+        out.append(T[:3, 3])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("make", [ctlib.arms.puma560, ctlib.arms.two_link_polar])
+def test_joint_points_of_a_spatial_arm_are_the_dh_products(make):
+    arm = make()
+    rows = motion._dh_rows(arm)
+    q = np.random.default_rng(3).uniform(-2.0, 2.0, size=(9, arm.n))
+    pts = motion.joint_points(arm, q)
+    assert pts.shape == (9, arm.n + 1, 3)
+    for k in range(9):
+        assert np.allclose(pts[k], _dh_points(rows, q[k]), atol=1e-13)
+    assert np.allclose(motion.joint_points(arm, q[4]), pts[4], atol=0)        # one sample = its row
+
+
 def _run():
     t = np.linspace(0.0, 2.0, 201)
     q = np.stack([np.sin(t), 0.5 * t], 1)

@@ -34,6 +34,17 @@ def test_example_4_4_1_transient_and_exact_tracking(example_441):
     assert np.abs(res.e[:, 1] - closed).max() < 1e-6
 
 
+@pytest.mark.parametrize("after", [-1.0, 0.0, 0.6, 0.6005, 2.0, 10.0, 10.5])
+def test_max_and_rms_error_are_over_the_samples_at_or_after_a_time(example_441, after):
+    res = example_441
+    e = (res.q_desired - res.q)[res.t >= after]             # the definition, by a mask
+    if not len(e):
+        assert math.isnan(res.max_error(after)) and math.isnan(res.rms_error(after))
+        return
+    assert res.max_error(after) == np.abs(e).max()
+    assert res.rms_error(after) == pytest.approx(np.sqrt(np.mean(e ** 2)), rel=1e-14)
+
+
 def test_reference_held_per_step_gives_the_ripple(arm):
     ctl = C.computed_torque(arm, 100.0, 20.0)
     ripple = {}

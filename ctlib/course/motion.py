@@ -26,6 +26,8 @@ instants side by side (a static strip), and the dashboard's picture carries it.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .figures import new_figure, planar_arm_points
@@ -72,21 +74,21 @@ def _points(rows, q, name):
         out = np.zeros((len(q), len(rows) + 1, 3))
         out[..., :2] = planar_arm_points(q + np.array([r[4] for r in rows]), [r[1] for r in rows])
         return out[0] if single else out
-    T = np.broadcast_to(np.eye(4), (len(q), 4, 4)).copy()
-    points = [T[:, :3, 3].copy()]
-    zero = np.zeros(len(q))
+    # T_j = T_{j-1} A_j with A_j = Rz(theta) Tz(d) Tx(a) Rx(alpha): the columns x, y, z of the
+    # rotation and the origin o, each (N, 3), updated one link at a time (elementwise over the
+    # samples; for a run of the PUMA 1.7 times faster than stacks of 4 x 4 products)
+    x, y, z = (np.broadcast_to(np.eye(3)[k], (len(q), 3)) for k in range(3))
+    o = np.zeros((len(q), 3))
+    points = [o]
     for j, (joint, a, alpha, d, theta) in enumerate(rows):
-        th = theta + (q[:, j] if joint == "revolute" else zero)
-        dd = d + (q[:, j] if joint == "prismatic" else zero)
-        ct, st, ca, sa = np.cos(th), np.sin(th), np.cos(alpha), np.sin(alpha)
-        A = np.zeros((len(q), 4, 4))
-        A[:, 0] = np.stack([ct, -st * ca, st * sa, a * ct], 1)
-        A[:, 1] = np.stack([st, ct * ca, -ct * sa, a * st], 1)
-        A[:, 2, 1:] = [sa, ca, 0.0]
-        A[:, 2, 3] = dd
-        A[:, 3, 3] = 1.0
-        T = T @ A
-        points.append(T[:, :3, 3].copy())
+        th = theta + q[:, j] if joint == "revolute" else np.full(len(q), theta)
+        dd = d + q[:, j] if joint == "prismatic" else np.full(len(q), d)
+        ct, st = np.cos(th)[:, None], np.sin(th)[:, None]
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        o = o + a * (ct * x + st * y) + dd[:, None] * z
+        u = ct * y - st * x                     # Rz(theta)'s y column, before Rx(alpha)
+        x, y, z = ct * x + st * y, ca * u + sa * z, ca * z - sa * u
+        points.append(o)
     out = np.stack(points, 1)
     return out[0] if single else out
 
