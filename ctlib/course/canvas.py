@@ -293,21 +293,23 @@ class LiveFigure:
     def _draw_animated(self):
         """Draw the changing artists over the background; the moving arm last, over a kept copy."""
         moving = set(self.moving())
+        renderer = self.fig.canvas.get_renderer()     # what ax.draw_artist(a) fetches for each a
         for artist in self._animated():      # each belongs to an axes (see _animated)
             if not artist.get_visible() or artist in moving:
                 continue
             if isinstance(artist, (Text, Legend)) and artist.axes.name == "rectilinear":
                 self._sprites.draw(artist, self.fig.canvas)
             else:
-                artist.axes.draw_artist(artist)
+                artist.draw(renderer)
         if moving:
             self._frame_background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
             self._draw_moving()
 
     def _draw_moving(self):
+        renderer = self.fig.canvas.get_renderer()
         for artist in self.moving():
             if artist.get_visible():
-                artist.axes.draw_artist(artist)
+                artist.draw(renderer)
 
     def draw_frame(self):
         """Redraw only the moving artists (the arm, the time markers) over the figure as last drawn."""
