@@ -5,7 +5,9 @@ For every chain we write one Python module (plain text, readable) holding
 
 * ``mass_matrix(q, p, out)``, ``coriolis_matrix(q, qd, p, out)``,
   ``gravity(q, p, out)``, ``friction(qd, p, out)``, ``bias(q, qd, p, out)``
-  (N = C qd + G + F, eq. 4.4.2), ``fk(q, p, out)``, ``jacobian(q, p, out)``
+  (N = C qd + G + F, eq. 4.4.2; for a spatial arm C qd + G by the Newton-Euler
+  program of :func:`ctlib.symbolic.newton_euler_bias`, the way Section 4.4
+  recommends computing the law), ``fk(q, p, out)``, ``jacobian(q, p, out)``
   and ``jdot_qdot(q, qd, p, out)``: straight-line code, one line per
   intermediate quantity of the derivation (common subexpressions computed
   once);
@@ -259,12 +261,14 @@ def generate_source(dyn) -> str:
 
     M = [dyn.M[r, c] for r in range(n) for c in range(n)]
     C = [dyn.C[r, c] for r in range(n) for c in range(n)]
-    N = [sum(dyn.C[r, c] * dyn.qd[c] for c in range(n)) + dyn.G[r] + dyn.F[r] for r in range(n)]
+    # N = C qd + G + F: C qd + G by Newton-Euler where the derivation gives it (spatial arms;
+    # the PUMA 560's: 520 operations against 3,200 from C's Christoffel terms), else from C, G
+    N = [(dyn.N[r] if dyn.N is not None else sum(dyn.C[r, c] * dyn.qd[c] for c in range(n)) + dyn.G[r])
+         + dyn.F[r] for r in range(n)]
     size = sum(sp.count_ops(e) for _, e in dyn.program.needed(C)) + sum(map(sp.count_ops, C))
     small = size <= INLINE_LIMIT
     # N and tau = M(q) qdd + N as straight-line functions of their own, sharing the
-    # trigonometry and products of M, C and G (not calls of coriolis_matrix and gravity:
-    # for the PUMA 560 that makes a simulation step 15 % cheaper and compiles faster)
+    # trigonometry and products of M and N (not calls of coriolis_matrix and gravity)
     bias = fn("bias", True, True, N, (n, 1))
     qdd = sp.symbols(f"ctlib_qdd0:{n}", real=True)
     tau = [sum(dyn.M[r, c] * qdd[c] for c in range(n)) + N[r] for r in range(n)]

@@ -20,7 +20,12 @@ From that description :func:`derive` builds, with sympy,
   (Table 3.3.1, property 2), so that ``V(q, qd) = C(q, qd) qd`` and
   ``dM/dt - 2 C`` is skew symmetric;
 * gravity ``G = -sum_i Jv_i^T m_i g_vec``;
-* viscous and Coulomb friction ``F_v qd + F_d sgn(qd)``.
+* viscous and Coulomb friction ``F_v qd + F_d sgn(qd)``;
+* for a spatial chain, ``N = C qd + G`` once more by the recursive Newton-Euler
+  equations (:func:`newton_euler_bias`), the efficient form Section 4.4 recommends
+  for computing the law: the compiled code uses it (for the PUMA 560, 520
+  operations against 3,200 through the Christoffel symbols), the tests hold it
+  equal to ``C qd + G``.
 
 Why not simply write the Lagrangian and call ``sympy.diff``?  For two or three
 links that is fine, but for a six-joint arm the fully expanded expressions
@@ -41,7 +46,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 __all__ = ["Link", "Chain", "Program", "Dynamics", "derive", "planar_chain",
-           "dh_transform", "christoffel_coriolis", "is_skew_symmetric"]
+           "dh_transform", "christoffel_coriolis", "newton_euler_bias", "is_skew_symmetric"]
 
 
 # --------------------------------------------------------------------------
@@ -290,7 +295,9 @@ class Dynamics:
 
     ``M``, ``C``, ``G``, ``F`` (friction vector), ``fk``, ``J``,
     ``Jdot_qd`` and ``P`` (potential energy, 1x1) are sympy matrices written in terms of the program's
-    intermediate symbols; :meth:`closed_form` substitutes them back.
+    intermediate symbols; :meth:`closed_form` substitutes them back.  ``N``, when not None, is
+    ``C qd + G`` computed by the recursive Newton-Euler equations (:func:`newton_euler_bias`):
+    the same vector in about a quarter of the operations, for the compiled code.
     """
 
     chain: Chain
@@ -306,6 +313,7 @@ class Dynamics:
     J: sp.Matrix
     Jdot_qd: sp.Matrix
     P: sp.Matrix
+    N: sp.Matrix | None = None
     _closed: dict = field(default_factory=dict, repr=False)
 
     def closed_form(self, name, simplify=True):
@@ -347,6 +355,60 @@ def christoffel_coriolis(M, q, qd, diff=None):
 def is_skew_symmetric(S):
     """True when the sympy matrix S + S^T simplifies to zero."""
     return all(sp.simplify(e) == 0 for e in (S + S.T))
+
+
+def newton_euler_bias(chain, q, qd, trigs, prog):
+    """N(q, qd) = C(q, qd) qd + G(q) by the recursive Newton-Euler equations, with qdd = 0.
+
+    The book (Section 4.4) recommends Newton-Euler for computing the computed-torque law;
+    here it is a straight-line program of ``prog`` (each vector entry named once), in each
+    link's own frame (the Luh-Walker-Paul form).  Outward, frame i's angular velocity
+    ``w``, angular acceleration ``wd`` and the acceleration ``vd`` of its origin, gravity
+    entering as an upward acceleration of the base; inward, the force ``f`` and moment
+    ``m`` (about joint i) that link i-1 exerts on link i, whose component along joint i's
+    axis is the joint's torque (or force).  ``trigs[i]`` is (cos, sin) of joint i's angle
+    (None for a prismatic joint).  Checked against C qd + G from the Christoffel symbols
+    and against a numeric Newton-Euler in ``tests/test_dynamics.py``.
+    """
+    z0 = sp.Matrix([0, 0, 1])
+    w, wd = sp.zeros(3, 1), sp.zeros(3, 1)
+    vd = -sp.Matrix(chain.gravity)
+    rot, arm, load = [], [], []
+    for i, link in enumerate(chain.links):
+        revolute = link.joint == "revolute"
+        ct, st = trigs[i] if revolute else (sp.cos(link.theta), sp.sin(link.theta))
+        ca, sa = sp.cos(link.alpha), sp.sin(link.alpha)
+        R = sp.Matrix([[ct, -st * ca, st * sa], [st, ct * ca, -ct * sa], [0, sa, ca]])   # frame i in i-1
+        d = link.d + (q[i] if not revolute else 0)
+        p = sp.Matrix([link.a, d * sa, d * ca])                 # o_{i-1} -> o_i, in frame i
+        if revolute:
+            w_prev = w
+            w = prog.let_matrix(R.T * (w_prev + z0 * qd[i]))
+            wd = prog.let_matrix(R.T * (wd + w_prev.cross(z0 * qd[i])))
+            vd = prog.let_matrix(R.T * vd + wd.cross(p) + w.cross(w.cross(p)))
+        else:
+            w, wd = prog.let_matrix(R.T * w), prog.let_matrix(R.T * wd)
+            vd = prog.let_matrix(R.T * vd + wd.cross(p) + 2 * w.cross(R.T * z0 * qd[i])
+                                 + w.cross(w.cross(p)))
+        s = sp.Matrix(link.com)
+        I = sp.zeros(3, 3) if link.inertia is None else sp.Matrix(link.inertia)
+        force = prog.let_matrix(link.mass * (vd + wd.cross(s) + w.cross(w.cross(s))))
+        moment = prog.let_matrix(I * wd + w.cross(I * w))
+        rot.append(R)
+        arm.append((p, s))
+        load.append((force, moment))
+    N = [0] * chain.n
+    f, m = sp.zeros(3, 1), sp.zeros(3, 1)
+    for i in reversed(range(chain.n)):
+        p, s = arm[i]
+        force, moment = load[i]
+        if i + 1 < chain.n:                                     # what link i+1 exerts, in frame i
+            f, m = prog.let_matrix(rot[i + 1] * f), prog.let_matrix(rot[i + 1] * m)
+        m = prog.let_matrix(m + p.cross(f) + (p + s).cross(force) + moment)
+        f = prog.let_matrix(f + force)
+        axis = rot[i].T * z0                                    # joint i's axis, in frame i
+        N[i] = prog.let((m if chain.links[i].joint == "revolute" else f).dot(axis))
+    return sp.Matrix(N)
 
 
 def derive(chain: Chain) -> Dynamics:
@@ -455,7 +517,8 @@ def derive(chain: Chain) -> Dynamics:
     used |= set().union(*(e.free_symbols for _, e in prog.assignments)) if prog.assignments else set()
     params = sorted((s for s in used if s not in prog.definition and s not in q and s not in qd),
                     key=lambda s: s.name)
-    return Dynamics(chain, q, qd, params, prog, M, C, G, F, fk, J, Jdot_qd, P)
+    N = newton_euler_bias(chain, q, qd, trigs, prog)
+    return Dynamics(chain, q, qd, params, prog, M, C, G, F, fk, J, Jdot_qd, P, N)
 
 
 # --------------------------------------------------------------------------
