@@ -10,10 +10,26 @@ import ctlib
 MODULES = sorted(m.name for m in pkgutil.walk_packages(ctlib.__path__, "ctlib."))
 
 
+class _Checker(doctest.OutputChecker):
+    """Output as the docstring shows it, less ctlib's one-line notes that it is compiling.
+
+    Those lines appear only when the cache is cold (the first run on a machine, or this
+    test before the others), and an example should not depend on it.
+    """
+
+    def check_output(self, want, got, optionflags):
+        got = "".join(line for line in got.splitlines(keepends=True) if not line.startswith("ctlib: compiling"))
+        return super().check_output(want, got, optionflags)
+
+
 @pytest.mark.parametrize("name", MODULES)
 def test_docstring_examples(name):
     module = importlib.import_module(name)
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    flags = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+    runner = doctest.DocTestRunner(checker=_Checker(), optionflags=flags, verbose=False)
+    for test in doctest.DocTestFinder().find(module, module.__name__):
+        runner.run(test)
+    result = runner.summarize(verbose=False)
     assert result.failed == 0, f"{result.failed} of {result.attempted} examples in {name} failed"
 
 
