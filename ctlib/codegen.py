@@ -262,7 +262,7 @@ def generate_source(dyn) -> str:
     M = [dyn.M[r, c] for r in range(n) for c in range(n)]
     C = [dyn.C[r, c] for r in range(n) for c in range(n)]
     # N = C qd + G + F: C qd + G by Newton-Euler where the derivation gives it (spatial arms;
-    # the PUMA 560's: 520 operations against 3,200 from C's Christoffel terms), else from C, G
+    # the PUMA 560's: about 520 operations against 3,200 from C's Christoffel terms), else from C, G
     N = [(dyn.N[r] if dyn.N is not None else sum(dyn.C[r, c] * dyn.qd[c] for c in range(n)) + dyn.G[r])
          + dyn.F[r] for r in range(n)]
     size = sum(sp.count_ops(e) for _, e in dyn.program.needed(C)) + sum(map(sp.count_ops, C))

@@ -23,8 +23,8 @@ From that description :func:`derive` builds, with sympy,
 * viscous and Coulomb friction ``F_v qd + F_d sgn(qd)``;
 * for a spatial chain, ``N = C qd + G`` once more by the recursive Newton-Euler
   equations (:func:`newton_euler_bias`), the efficient form Section 4.4 recommends
-  for computing the law: the compiled code uses it (for the PUMA 560, 520
-  operations against 3,200 through the Christoffel symbols), the tests hold it
+  for computing the law: the compiled code uses it (for the PUMA 560, about 520
+  arithmetic operations against 3,200 through the Christoffel symbols), the tests hold it
   equal to ``C qd + G``.
 
 Why not simply write the Lagrangian and call ``sympy.diff``?  For two or three
