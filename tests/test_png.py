@@ -104,7 +104,8 @@ def test_a_damaged_cache_of_the_encoder_is_compiled_again():
             "assert frame_png(np.zeros((4, 4, 4), np.uint8))[:4] == b'\\x89PNG'")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
-    assert "cache was damaged" in run.stderr and "compiled again" in run.stderr
+    assert "CacheWarning: ctlib cache: the frame encoder's numba cache was damaged" in run.stderr
+    assert "deleted and compiled again" in run.stderr
 
 
 def test_without_a_folder_to_cache_in_the_encoder_is_compiled_in_the_kernel(monkeypatch):

@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from ..codegen import CacheWarning
+
 __all__ = ["png_bytes", "frame_png", "prepare"]
 
 
@@ -251,7 +253,8 @@ def prepare(verbose=True):
     """Compile the frame encoder, or load it from numba's cache: once per kernel, before a first frame.
 
     The first time on a machine it compiles (a few seconds) and says so in one line.  A
-    damaged cache file (numba raises reading it) is deleted and the encoder compiled again.
+    damaged cache file (numba raises reading it) is deleted and the encoder compiled again,
+    with one :class:`ctlib.codegen.CacheWarning`, as for a damaged generated module.
     """
     global _READY
     if _READY:
@@ -265,7 +268,7 @@ def prepare(verbose=True):
     except Exception as exc:           # noqa: BLE001 - numba raises what its unpickler raised
         for f in _cache_files():
             f.unlink(missing_ok=True)
-        warnings.warn(f"ctlib: the frame encoder's numba cache was damaged ({type(exc).__name__}); "
-                      "compiled again", RuntimeWarning, stacklevel=2)
+        warnings.warn(f"ctlib cache: the frame encoder's numba cache was damaged ({type(exc).__name__}); "
+                      "deleted and compiled again", CacheWarning, stacklevel=2)
         _encode(probe, _LIT_CODE, _LIT_BITS, _LEN_CODE, _LEN_BITS)
     _READY = True
