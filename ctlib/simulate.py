@@ -135,8 +135,8 @@ class SimulationResult:
 
     def max_position_error(self, after=0.0):
         """Largest |p_d - p| (m) for t >= after (Cartesian runs)."""
-        sel = self.t >= after
-        return float(self.position_error()[sel].max()) if sel.any() else math.nan
+        err = self.position_error()[self._first_at(after):]
+        return float(err.max()) if len(err) else math.nan
 
     def orientation_angle_error(self):
         """phi_d - phi wrapped to (-pi, pi] (rad); for (x, y, phi) outputs."""

@@ -156,6 +156,10 @@ def test_circle_tracked_in_cartesian_space():
     assert res.position_error()[0] == pytest.approx(0.2, abs=1e-12)
     assert res.peak_torque() == pytest.approx(np.abs(res.tau).max())
     assert res.message() == "" and res.cond.shape == res.t.shape
+    for after in (-1.0, 0.0, 0.0025, 0.005, 2.0, res.t[-1], res.t[-1] + 1.0):   # the definition, by a mask
+        sel = res.t >= after
+        assert (res.max_position_error(after) == res.position_error()[sel].max() if sel.any()
+                else math.isnan(res.max_position_error(after)))
 
 
 # --- singularities: flags, not crashes --------------------------------------------------
