@@ -116,7 +116,7 @@ class SimulationResult:
 
     def _first_at(self, after):
         """Index of the first sample at t >= after (t increases; len(t) if none)."""
-        return int(np.searchsorted(self.t, after, side="left"))
+        return int(np.searchsorted(self.t, _number(after, "after"), side="left"))
 
     @property
     def label(self):

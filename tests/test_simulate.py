@@ -45,6 +45,12 @@ def test_max_and_rms_error_are_over_the_samples_at_or_after_a_time(example_441, 
     assert res.rms_error(after) == pytest.approx(np.sqrt(np.mean(e ** 2)), rel=1e-14)
 
 
+@pytest.mark.parametrize("method", ["max_error", "rms_error"])
+def test_max_and_rms_error_name_an_after_that_is_not_a_time(example_441, method):
+    with pytest.raises(TypeError, match="after must be a number, got 'x'"):
+        getattr(example_441, method)("x")
+
+
 def test_reference_held_per_step_gives_the_ripple(arm):
     ctl = C.computed_torque(arm, 100.0, 20.0)
     ripple = {}
